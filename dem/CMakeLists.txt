@@ -1,0 +1,13 @@
+# regolith_dem: the engine. Eigen and the standard library only.
+add_library(regolith_dem STATIC
+  material.cpp
+  mass_properties.cpp
+  world.cpp
+  contact_detection.cpp
+  contact_forces.cpp
+  checkpoint.cpp
+  scenes/validation.cpp
+  scenes/packing.cpp
+)
+target_include_directories(regolith_dem PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(regolith_dem PUBLIC Eigen3::Eigen)

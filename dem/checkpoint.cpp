@@ -1,0 +1,233 @@
+// Checkpoints: the world's full state as bytes (little-endian host layout, versioned), and
+// back. Everything that shapes later steps is saved, including the neighbour list and the
+// reference positions of the last rebuild, so a resumed run repeats the same bits.
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+
+#include "dem/hash.hpp"
+#include "dem/world.hpp"
+
+namespace dem {
+namespace {
+
+constexpr char kMagic[8] = {'R', 'G', 'L', 'T', 'H', 'C', 'K', 'P'};
+constexpr std::uint32_t kFormat = 1;
+
+class Writer {
+ public:
+  template <class T>
+  void pod(const T& v) {
+    static_assert(std::is_trivially_copyable_v<T>);
+    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
+    out.insert(out.end(), p, p + sizeof(T));
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    pod<std::uint64_t>(v.size());
+    const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
+    out.insert(out.end(), p, p + v.size() * sizeof(T));
+  }
+  void str(const std::string& s) {
+    pod<std::uint64_t>(s.size());
+    out.insert(out.end(), s.begin(), s.end());
+  }
+  std::vector<std::uint8_t> out;
+};
+
+class Reader {
+ public:
+  explicit Reader(std::span<const std::uint8_t> b) : bytes(b) {}
+  template <class T>
+  T pod() {
+    T v;
+    need(sizeof(T));
+    std::memcpy(&v, bytes.data() + at, sizeof(T));
+    at += sizeof(T);
+    return v;
+  }
+  template <class T>
+  void vec(std::vector<T>& v) {
+    const auto n = pod<std::uint64_t>();
+    if (n > bytes.size() / sizeof(T)) fail("array length " + std::to_string(n));
+    need(n * sizeof(T));
+    v.resize(n);
+    if (n) std::memcpy(v.data(), bytes.data() + at, n * sizeof(T));
+    at += n * sizeof(T);
+  }
+  std::string str() {
+    const auto n = pod<std::uint64_t>();
+    need(n);
+    std::string s(reinterpret_cast<const char*>(bytes.data() + at), n);
+    at += n;
+    return s;
+  }
+  void need(std::size_t n) const {
+    if (at + n > bytes.size()) fail("truncated at byte " + std::to_string(at));
+  }
+  [[noreturn]] static void fail(const std::string& why) { throw std::runtime_error("checkpoint is corrupt: " + why); }
+  std::span<const std::uint8_t> bytes;
+  std::size_t at = 0;
+};
+
+void put_material(Writer& w, const MaterialDef& m) {
+  w.str(m.name);
+  for (double v : {m.density, m.kn, m.ks, m.friction, m.damping_ratio, m.damping_ratio_t, m.rolling_friction,
+                   m.rolling_stiffness_coeff})
+    w.pod(v);
+  w.pod(m.rolling);
+  w.pod(m.boundary);
+}
+
+MaterialDef get_material(Reader& r) {
+  MaterialDef m;
+  m.name = r.str();
+  for (double* v : {&m.density, &m.kn, &m.ks, &m.friction, &m.damping_ratio, &m.damping_ratio_t, &m.rolling_friction,
+                    &m.rolling_stiffness_coeff})
+    *v = r.pod<double>();
+  m.rolling = r.pod<RollingModel>();
+  m.boundary = r.pod<bool>();
+  return m;
+}
+
+// Structs with padding are written field by field, so that no uninitialised byte reaches
+// the file (or the state hash).
+void put_def(Writer& w, const WorldDef& d) {
+  for (double v : {d.xmin, d.ymin, d.xmax, d.ymax, d.gx, d.gy, d.dt_safety, d.dt, d.skin, d.max_overlap_ratio,
+                   d.energy_tolerance})
+    w.pod(v);
+  w.pod(d.mass_model);
+  w.pod(d.check_energy);
+  w.pod(d.allow_unstable_dt);
+}
+
+WorldDef get_def(Reader& r) {
+  WorldDef d;
+  for (double* v : {&d.xmin, &d.ymin, &d.xmax, &d.ymax, &d.gx, &d.gy, &d.dt_safety, &d.dt, &d.skin,
+                    &d.max_overlap_ratio, &d.energy_tolerance})
+    *v = r.pod<double>();
+  d.mass_model = r.pod<MassModel>();
+  d.check_energy = r.pod<bool>();
+  d.allow_unstable_dt = r.pod<bool>();
+  return d;
+}
+
+void put_pair(Writer& w, const PairParams& p) {
+  for (double v : {p.kn, p.ks, p.friction, p.zeta_n, p.zeta_t, p.rolling_friction, p.rolling_stiffness_coeff}) w.pod(v);
+  w.pod(p.rolling);
+}
+
+PairParams get_pair(Reader& r) {
+  PairParams p;
+  for (double* v : {&p.kn, &p.ks, &p.friction, &p.zeta_n, &p.zeta_t, &p.rolling_friction, &p.rolling_stiffness_coeff})
+    *v = r.pod<double>();
+  p.rolling = r.pod<RollingModel>();
+  return p;
+}
+
+}  // namespace
+
+// One list of every state member, used by both directions so they cannot drift apart.
+#define REGOLITH_WORLD_STATE(X)                                                                             \
+  X(bx_) X(by_) X(ba_) X(bvx_) X(bvy_) X(bw_) X(bfx_) X(bfy_) X(btq_) X(bm_) X(bi_) X(binv_m_) X(binv_i_)     \
+  X(bex_) X(bey_) X(bfix_) X(belem_) X(bcap_) X(ex_x_) X(ex_y_) X(ex_r_) X(ex_lx_) X(ex_ly_) X(ex_xref_)      \
+  X(ex_yref_) X(ex_body_) X(ex_mat_) X(cp_lax_) X(cp_lay_) X(cp_lbx_) X(cp_lby_) X(cp_ax_) X(cp_ay_) X(cp_bx_) \
+  X(cp_by_) X(cp_refx_) X(cp_refy_) X(cp_r_) X(cp_body_) X(cp_mat_) X(ct_a_) X(ct_b_) X(ct_pair_)             \
+  X(ct_sqrt_meff_) X(ct_spring_) X(ct_roll_) X(ct_fx_) X(ct_fy_) X(ct_px_) X(ct_py_) X(ct_mr_) X(ct_row_)     \
+  X(bref_begin_) X(bref_)
+
+std::vector<std::uint8_t> World::save() const {
+  Writer w;
+  w.out.insert(w.out.end(), kMagic, kMagic + 8);
+  w.pod(kFormat);
+  w.pod(kPhysicsVersion);
+  put_def(w, def_);
+  w.pod<std::uint64_t>(materials_.materials().size());
+  for (const MaterialDef& m : materials_.materials()) put_material(w, m);
+  w.pod<std::uint64_t>(materials_.overrides().size());
+  for (const auto& [ab, p] : materials_.overrides()) {
+    w.pod(ab.first);
+    w.pod(ab.second);
+    put_pair(w, p);
+  }
+#define X(m) w.vec(m);
+  REGOLITH_WORLD_STATE(X)
+#undef X
+  w.pod<std::uint64_t>(servo_.size());
+  for (const auto& s : servo_) {
+    const ServoDef d = s.value_or(ServoDef{});
+    w.pod<std::uint8_t>(s.has_value());
+    w.pod<std::int32_t>(d.axis);
+    for (double v : {d.target, d.gain, d.max_speed}) w.pod(v);
+  }
+  w.pod<std::uint64_t>(n_dd_);
+  for (bool b : {prepared_, forces_valid_, need_rebuild_, rolling_on_}) w.pod(b);
+  for (double v : {dt_, dt_crit_, skin_, growth_, time_, energy_offset_, energy_floor_, energy_scale_max_}) w.pod(v);
+  w.pod(energy_);
+  w.pod(counters_);
+  w.pod(status_.reason);
+  w.str(status_.message);
+  return std::move(w.out);
+}
+
+World World::load(std::span<const std::uint8_t> bytes) {
+  Reader r(bytes);
+  r.need(8);
+  if (std::memcmp(bytes.data(), kMagic, 8) != 0) Reader::fail("not a regolith world checkpoint (bad magic)");
+  r.at = 8;
+  if (const auto f = r.pod<std::uint32_t>(); f != kFormat)
+    Reader::fail("format " + std::to_string(f) + ", this build reads " + std::to_string(kFormat));
+  if (const auto v = r.pod<int>(); v != kPhysicsVersion)
+    Reader::fail("written by physics version " + std::to_string(v) + ", this engine is " + std::to_string(kPhysicsVersion));
+  World w;
+  w.def_ = get_def(r);
+  const auto nm = r.pod<std::uint64_t>();
+  if (nm > 65535) Reader::fail("material count " + std::to_string(nm));
+  for (std::uint64_t k = 0; k < nm; ++k) w.materials_.add(get_material(r));
+  const auto no = r.pod<std::uint64_t>();
+  if (no > nm * nm) Reader::fail("pair override count " + std::to_string(no));
+  for (std::uint64_t k = 0; k < no; ++k) {
+    const int a = r.pod<int>(), b = r.pod<int>();
+    w.materials_.set_pair(a, b, get_pair(r));
+  }
+#define X(m) r.vec(w.m);
+  REGOLITH_WORLD_STATE(X)
+#undef X
+  const auto ns = r.pod<std::uint64_t>();
+  if (ns != w.bx_.size()) Reader::fail("servo count " + std::to_string(ns));
+  w.servo_.resize(ns);
+  for (auto& s : w.servo_) {
+    const bool has = r.pod<std::uint8_t>() != 0;
+    ServoDef d;
+    d.axis = r.pod<std::int32_t>();
+    for (double* v : {&d.target, &d.gain, &d.max_speed}) *v = r.pod<double>();
+    if (has) s = d;
+  }
+  w.n_dd_ = r.pod<std::uint64_t>();
+  for (bool* b : {&w.prepared_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_}) *b = r.pod<bool>();
+  for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_, &w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_scale_max_})
+    *v = r.pod<double>();
+  w.energy_ = r.pod<Energy>();
+  w.counters_ = r.pod<StepCounters>();
+  w.status_.reason = r.pod<StopReason>();
+  w.status_.message = r.str();
+  // Cross-checks that keep a damaged file from indexing out of bounds.
+  const std::size_t nb = w.bx_.size(), ne = w.ex_x_.size(), nc = w.ct_a_.size();
+  bool ok = w.belem_.size() == nb + 1 && w.bcap_.size() == nb + 1 && w.belem_.back() == ne &&
+            w.bcap_.back() == w.cp_r_.size() && w.n_dd_ <= nc && w.ct_b_.size() == nc && w.ct_spring_.size() == nc &&
+            w.ct_fx_.size() == nc && (w.bref_begin_.empty() || w.bref_begin_.size() == nb + 1) &&
+            w.bref_.size() == 2 * nc && w.ex_body_.size() == ne;
+  for (std::size_t c = 0; ok && c < nc; ++c)
+    ok = w.ct_a_[c] < ne && (c < w.n_dd_ ? w.ct_b_[c] < ne : w.ct_b_[c] < w.cp_r_.size());
+  for (std::uint32_t b : w.ex_body_) ok = ok && b < nb;
+  for (std::uint32_t b : w.cp_body_) ok = ok && b < nb;
+  for (std::uint32_t ref : w.bref_) ok = ok && (ref >> 1) < nc;
+  if (!ok) Reader::fail("inconsistent array sizes or indices");
+  if (r.at != bytes.size()) Reader::fail(std::to_string(bytes.size() - r.at) + " trailing bytes");
+  return w;
+}
+
+std::uint64_t World::state_hash() const { return fnv1a64(save()); }
+
+}  // namespace dem

@@ -1,0 +1,234 @@
+// Neighbour search: a uniform cell grid with a Verlet skin for disks, cell sweeps for
+// capsules, and the merge that carries tangential history across rebuilds.
+#include <algorithm>
+#include <cmath>
+
+#include "dem/world.hpp"
+
+namespace dem {
+namespace {
+
+// Squared distance from p to the segment ab, and the parameter of the closest point.
+inline double segment_dist2(double px, double py, double ax, double ay, double bx, double by) {
+  const double ux = bx - ax, uy = by - ay;
+  const double len2 = ux * ux + uy * uy;
+  double t = len2 > 0 ? ((px - ax) * ux + (py - ay) * uy) / len2 : 0.0;
+  t = std::clamp(t, 0.0, 1.0);
+  const double dx = ax + t * ux - px, dy = ay + t * uy - py;
+  return dx * dx + dy * dy;
+}
+
+}  // namespace
+
+void World::grid_dims(double h) {
+  const double w = def_.xmax - def_.xmin, hgt = def_.ymax - def_.ymin;
+  // Keep the grid no larger than a few cells per element.
+  const double max_cells = 4.0 * static_cast<double>(ex_x_.size()) + 1024.0;
+  while ((w / h + 1) * (hgt / h + 1) > max_cells) h *= 1.5;
+  cell_h_ = h;
+  nx_ = std::max(1, static_cast<int>(std::ceil(w / h)));
+  ny_ = std::max(1, static_cast<int>(std::ceil(hgt / h)));
+}
+
+void World::rebuild() {
+  const std::size_t ne = ex_x_.size();
+  double rmax = 0;
+  for (double r : ex_r_) rmax = std::max(rmax, r);
+  grid_dims(std::max(2.0 * rmax + skin_, 1e-12));
+  const auto cell_of = [&](double x, double y) {
+    const int cx = std::clamp(static_cast<int>((x - def_.xmin) / cell_h_), 0, nx_ - 1);
+    const int cy = std::clamp(static_cast<int>((y - def_.ymin) / cell_h_), 0, ny_ - 1);
+    return static_cast<std::uint32_t>(cy * nx_ + cx);
+  };
+
+  // Counting sort of the elements into cells; within a cell, elements keep index order.
+  const std::size_t ncell = static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_);
+  cell_start_.assign(ncell + 1, 0);
+  elem_cell_.resize(ne);
+  for (std::size_t e = 0; e < ne; ++e) {
+    elem_cell_[e] = cell_of(ex_x_[e], ex_y_[e]);
+    ++cell_start_[elem_cell_[e] + 1];
+  }
+  for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_items_.resize(ne);
+  {
+    std::vector<std::uint32_t>& fill = count_;
+    fill.assign(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t e = 0; e < ne; ++e) cell_items_[fill[elem_cell_[e]]++] = static_cast<std::uint32_t>(e);
+  }
+
+  // Keep the old list for the history merge.
+  std::swap(old_a_, ct_a_);
+  std::swap(old_b_, ct_b_);
+  std::swap(old_spring_, ct_spring_);
+  std::swap(old_roll_, ct_roll_);
+  std::swap(old_row_, ct_row_);
+  const std::size_t old_dd = n_dd_;
+  if (old_row_.size() != ne + 1) {
+    // Elements were added: their rows are empty.
+    const std::uint32_t last = old_row_.empty() ? 0 : old_row_.back();
+    old_row_.resize(ne + 1, last);
+  }
+
+  // Disk-disk candidates: j > i in the 3x3 block of cells, other body, gap below the skin.
+  const auto scan = [&](std::size_t i, auto&& emit) {
+    const int cx = static_cast<int>(elem_cell_[i] % static_cast<std::uint32_t>(nx_));
+    const int cy = static_cast<int>(elem_cell_[i] / static_cast<std::uint32_t>(nx_));
+    const double xi = ex_x_[i], yi = ex_y_[i], ri = ex_r_[i] + skin_;
+    const std::uint32_t bi = ex_body_[i];
+    for (int y = std::max(0, cy - 1); y <= std::min(ny_ - 1, cy + 1); ++y)
+      for (int x = std::max(0, cx - 1); x <= std::min(nx_ - 1, cx + 1); ++x) {
+        const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x);
+        for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+          const std::uint32_t j = cell_items_[k];
+          if (j <= i || ex_body_[j] == bi) continue;
+          const double dx = ex_x_[j] - xi, dy = ex_y_[j] - yi, reach = ri + ex_r_[j];
+          if (dx * dx + dy * dy < reach * reach) emit(j);
+        }
+      }
+  };
+  ct_row_.assign(ne + 1, 0);
+  for_chunks(exec(), ne, [&](std::size_t, std::size_t e0, std::size_t e1) {
+    for (std::size_t i = e0; i < e1; ++i) {
+      std::uint32_t n = 0;
+      scan(i, [&](std::uint32_t) { ++n; });
+      ct_row_[i + 1] = n;
+    }
+  });
+  for (std::size_t i = 0; i < ne; ++i) ct_row_[i + 1] += ct_row_[i];
+  const std::size_t n_dd = ct_row_[ne];
+
+  // Disk-capsule candidates, in (element, capsule) order.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> caps;
+  for (std::size_t k = 0; k < cp_r_.size(); ++k) {
+    const double reach = cp_r_[k] + rmax + skin_;
+    const double x0 = std::min(cp_ax_[k], cp_bx_[k]) - reach, x1 = std::max(cp_ax_[k], cp_bx_[k]) + reach;
+    const double y0 = std::min(cp_ay_[k], cp_by_[k]) - reach, y1 = std::max(cp_ay_[k], cp_by_[k]) + reach;
+    const std::uint32_t c0 = cell_of(x0, y0), c1 = cell_of(x1, y1);
+    const int cx0 = static_cast<int>(c0 % static_cast<std::uint32_t>(nx_)), cy0 = static_cast<int>(c0 / static_cast<std::uint32_t>(nx_));
+    const int cx1 = static_cast<int>(c1 % static_cast<std::uint32_t>(nx_)), cy1 = static_cast<int>(c1 / static_cast<std::uint32_t>(nx_));
+    for (int y = cy0; y <= cy1; ++y)
+      for (int x = cx0; x <= cx1; ++x) {
+        const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x);
+        for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
+          const std::uint32_t e = cell_items_[q];
+          if (ex_body_[e] == cp_body_[k]) continue;
+          const double lim = ex_r_[e] + cp_r_[k] + skin_;
+          if (segment_dist2(ex_x_[e], ex_y_[e], cp_ax_[k], cp_ay_[k], cp_bx_[k], cp_by_[k]) < lim * lim)
+            caps.push_back({e, static_cast<std::uint32_t>(k)});
+        }
+      }
+  }
+  std::sort(caps.begin(), caps.end());
+
+  const std::size_t n = n_dd + caps.size();
+  ct_a_.resize(n);
+  ct_b_.resize(n);
+  ct_spring_.assign(n, 0.0);
+  if (rolling_on_) ct_roll_.assign(n, 0.0); else ct_roll_.clear();
+  // Fill the disk-disk rows (sorted by j) and carry history from the old rows.
+  for_chunks(exec(), ne, [&](std::size_t, std::size_t e0, std::size_t e1) {
+    for (std::size_t i = e0; i < e1; ++i) {
+      std::uint32_t w = ct_row_[i];
+      scan(i, [&](std::uint32_t j) { ct_b_[w++] = j; });
+      std::sort(ct_b_.begin() + ct_row_[i], ct_b_.begin() + w);
+      std::uint32_t o = old_row_[i];
+      const std::uint32_t o_end = i + 1 < old_row_.size() ? std::min<std::uint32_t>(old_row_[i + 1], static_cast<std::uint32_t>(old_dd)) : o;
+      for (std::uint32_t c = ct_row_[i]; c < w; ++c) {
+        ct_a_[c] = static_cast<std::uint32_t>(i);
+        while (o < o_end && old_b_[o] < ct_b_[c]) ++o;
+        if (o < o_end && old_b_[o] == ct_b_[c]) {
+          ct_spring_[c] = old_spring_[o];
+          if (rolling_on_ && !old_roll_.empty()) ct_roll_[c] = old_roll_[o];
+        }
+      }
+    }
+  });
+  {
+    std::size_t o = old_dd;
+    const std::size_t o_end = old_a_.size();
+    for (std::size_t q = 0; q < caps.size(); ++q) {
+      const std::size_t c = n_dd + q;
+      ct_a_[c] = caps[q].first;
+      ct_b_[c] = caps[q].second;
+      while (o < o_end && std::make_pair(old_a_[o], old_b_[o]) < caps[q]) ++o;
+      if (o < o_end && old_a_[o] == caps[q].first && old_b_[o] == caps[q].second) {
+        ct_spring_[c] = old_spring_[o];
+        if (rolling_on_ && !old_roll_.empty()) ct_roll_[c] = old_roll_[o];
+      }
+    }
+  }
+  n_dd_ = n_dd;
+
+  // Per-contact constants: pair parameters and the effective mass for the dashpots
+  // (a body whose translation is prescribed counts as infinitely heavy).
+  ct_pair_.resize(n);
+  ct_sqrt_meff_.resize(n);
+  const auto inv_eff = [&](std::uint32_t b) {
+    return (bfix_[b] & (kFixVx | kFixVy)) == (kFixVx | kFixVy) ? 0.0 : binv_m_[b];
+  };
+  for_chunks(exec(), n, [&](std::size_t, std::size_t c0, std::size_t c1) {
+    for (std::size_t c = c0; c < c1; ++c) {
+      const std::uint32_t i = ct_a_[c];
+      const bool cap = c >= n_dd;
+      const std::uint32_t bi = ex_body_[i], bj = cap ? cp_body_[ct_b_[c]] : ex_body_[ct_b_[c]];
+      const int mj = cap ? cp_mat_[ct_b_[c]] : ex_mat_[ct_b_[c]];
+      ct_pair_[c] = static_cast<std::uint16_t>(materials_.pair_index(ex_mat_[i], mj));
+      const double inv = inv_eff(bi) + inv_eff(bj);
+      ct_sqrt_meff_[c] = inv > 0 ? std::sqrt(1.0 / inv) : 0.0;
+    }
+  });
+  ct_fx_.assign(n, 0.0);
+  ct_fy_.assign(n, 0.0);
+  ct_px_.assign(n, 0.0);
+  ct_py_.assign(n, 0.0);
+  if (rolling_on_) ct_mr_.assign(n, 0.0); else ct_mr_.clear();
+
+  // Gather lists: each body's contacts in contact order, so its force sum has a fixed order.
+  const std::size_t nb = bx_.size();
+  bref_begin_.assign(nb + 1, 0);
+  const auto body_b = [&](std::size_t c) { return c >= n_dd ? cp_body_[ct_b_[c]] : ex_body_[ct_b_[c]]; };
+  for (std::size_t c = 0; c < n; ++c) {
+    ++bref_begin_[ex_body_[ct_a_[c]] + 1];
+    ++bref_begin_[body_b(c) + 1];
+  }
+  for (std::size_t b = 0; b < nb; ++b) bref_begin_[b + 1] += bref_begin_[b];
+  bref_.resize(2 * n);
+  count_.assign(bref_begin_.begin(), bref_begin_.end() - 1);
+  for (std::size_t c = 0; c < n; ++c) {
+    bref_[count_[ex_body_[ct_a_[c]]]++] = static_cast<std::uint32_t>(c << 1);
+    bref_[count_[body_b(c)]++] = static_cast<std::uint32_t>((c << 1) | 1u);
+  }
+
+  ex_xref_ = ex_x_;
+  ex_yref_ = ex_y_;
+  for (std::size_t k = 0; k < cp_r_.size(); ++k) {
+    cp_refx_[2 * k] = cp_ax_[k];
+    cp_refy_[2 * k] = cp_ay_[k];
+    cp_refx_[2 * k + 1] = cp_bx_[k];
+    cp_refy_[2 * k + 1] = cp_by_[k];
+  }
+  need_rebuild_ = false;
+  growth_ = 0;
+  ++counters_.rebuilds;
+}
+
+std::vector<std::pair<int, int>> World::neighbour_pairs() const {
+  std::vector<std::pair<int, int>> out;
+  for (std::size_t c = 0; c < n_dd_; ++c) out.push_back({static_cast<int>(ct_a_[c]), static_cast<int>(ct_b_[c])});
+  return out;
+}
+
+std::vector<std::pair<int, int>> World::brute_force_pairs() const {
+  std::vector<std::pair<int, int>> out;
+  const std::size_t ne = ex_x_.size();
+  for (std::size_t i = 0; i < ne; ++i)
+    for (std::size_t j = i + 1; j < ne; ++j) {
+      if (ex_body_[i] == ex_body_[j]) continue;
+      const double dx = ex_x_[j] - ex_x_[i], dy = ex_y_[j] - ex_y_[i], reach = ex_r_[i] + ex_r_[j] + skin_;
+      if (dx * dx + dy * dy < reach * reach) out.push_back({static_cast<int>(i), static_cast<int>(j)});
+    }
+  return out;
+}
+
+}  // namespace dem

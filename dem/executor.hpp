@@ -1,0 +1,47 @@
+// The engine's only door to threads: a parallel-for over index ranges. The engine owns no
+// threads; the runner hands it an executor (its TBB implementation lives in runner/).
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <functional>
+
+namespace dem {
+
+class Executor {
+ public:
+  virtual ~Executor() = default;
+  // Calls fn(task) for every task in [0, n_tasks), in any order and on any thread.
+  // Each task must write only to memory no other task touches.
+  virtual void run_tasks(std::size_t n_tasks, const std::function<void(std::size_t)>& fn) = 0;
+  virtual int concurrency() const = 0;
+};
+
+class SerialExecutor final : public Executor {
+ public:
+  void run_tasks(std::size_t n_tasks, const std::function<void(std::size_t)>& fn) override {
+    for (std::size_t t = 0; t < n_tasks; ++t) fn(t);
+  }
+  int concurrency() const override { return 1; }
+};
+
+// Work is cut into chunks of a fixed size that does not depend on the thread count, and
+// every reduction sums per-chunk partials in chunk order: that is what makes results
+// bit-identical for any number of threads.
+inline constexpr std::size_t kChunk = 2048;
+
+inline std::size_t chunk_count(std::size_t n) { return (n + kChunk - 1) / kChunk; }
+
+// fn(chunk, begin, end) over [0, n) in chunks of kChunk.
+template <class Fn>
+void for_chunks(Executor& ex, std::size_t n, Fn&& fn) {
+  const std::size_t n_chunks = chunk_count(n);
+  if (n_chunks == 0) return;
+  if (n_chunks == 1 || ex.concurrency() == 1) {
+    for (std::size_t c = 0; c < n_chunks; ++c) fn(c, c * kChunk, std::min(n, (c + 1) * kChunk));
+    return;
+  }
+  ex.run_tasks(n_chunks, [&](std::size_t c) { fn(c, c * kChunk, std::min(n, (c + 1) * kChunk)); });
+}
+
+}  // namespace dem

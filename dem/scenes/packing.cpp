@@ -1,0 +1,105 @@
+// Dense bed generation by radius expansion (see packing.hpp).
+#include "dem/scenes/packing.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <vector>
+
+#include "dem/random.hpp"
+#include "dem/scenes/validation.hpp"
+
+namespace dem::scenes {
+
+World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
+  if (spec.elements < 1) throw std::invalid_argument("dense bed: elements = " + std::to_string(spec.elements) + " must be >= 1");
+  if (!(spec.rmin > 0) || !(spec.rmax >= spec.rmin))
+    throw std::invalid_argument("dense bed: need 0 < rmin <= rmax");
+  const MaterialDef grain = spec.table2 ? table2_material() : spec.material;
+  MaterialDef wall = grain;
+  wall.name = "wall";
+  wall.boundary = true;
+  MaterialTable mats;
+  mats.add(grain);
+  mats.add(wall);
+  Random rng(spec.seed);
+  const int per = spec.clumps ? 3 : 1;
+  const int grains = (spec.elements + per - 1) / per;
+  std::vector<double> radii(static_cast<std::size_t>(grains));
+  double area = 0;
+  for (double& r : radii) r = rng.uniform(spec.rmin, spec.rmax), area += M_PI * r * r;
+  std::sort(radii.rbegin(), radii.rend());
+  const double height = std::sqrt(area / spec.packing / spec.aspect), width = spec.aspect * height;
+  // Random sequential placement at a reduced size that leaves room (area fraction 0.45).
+  const double f0 = std::sqrt(0.45 / spec.packing);
+  const double cell = 2 * spec.rmax * f0;
+  const int ncx = static_cast<int>(width / cell) + 1, ncy = static_cast<int>(height / cell) + 1;
+  std::vector<std::vector<int>> grid(static_cast<std::size_t>(ncx * ncy));
+  std::vector<double> xs, ys;
+  for (std::size_t k = 0; k < radii.size(); ++k) {
+    const double r = radii[k] * f0;
+    for (int attempt = 0;; ++attempt) {
+      if (attempt > 100000) throw std::runtime_error("dense bed: could not place grain " + std::to_string(k));
+      const double x = rng.uniform(r, width - r), y = rng.uniform(r, height - r);
+      const int cx = std::min(ncx - 1, static_cast<int>(x / cell)), cy = std::min(ncy - 1, static_cast<int>(y / cell));
+      bool free = true;
+      for (int gy = std::max(0, cy - 1); free && gy <= std::min(ncy - 1, cy + 1); ++gy)
+        for (int gx = std::max(0, cx - 1); free && gx <= std::min(ncx - 1, cx + 1); ++gx)
+          for (int q : grid[static_cast<std::size_t>(gy * ncx + gx)]) {
+            const double dx = xs[static_cast<std::size_t>(q)] - x, dy = ys[static_cast<std::size_t>(q)] - y;
+            const double rr = r + radii[static_cast<std::size_t>(q)] * f0;
+            if (dx * dx + dy * dy < rr * rr) { free = false; break; }
+          }
+      if (!free) continue;
+      grid[static_cast<std::size_t>(cy * ncx + cx)].push_back(static_cast<int>(k));
+      xs.push_back(x);
+      ys.push_back(y);
+      break;
+    }
+  }
+  WorldDef def;
+  def.gy = -spec.gravity;
+  def.xmin = -5 * spec.rmax;
+  def.xmax = width + 5 * spec.rmax;
+  def.ymin = -5 * spec.rmax;
+  def.ymax = 2 * height + 10 * spec.rmax;
+  World w(def, mats);
+  w.set_executor(ex);
+  w.add_wall(0, 0, width, 0, 1);
+  w.add_wall(0, 0, 0, 1.5 * height, 1);
+  w.add_wall(width, 0, width, 1.5 * height, 1);
+  const int lid = w.add_wall(0, height, width, height, 1);
+  int placed = 0;
+  for (std::size_t k = 0; k < radii.size(); ++k) {
+    const double r = radii[k] * f0, x = xs[k], y = ys[k];
+    BodyDef d;
+    if (spec.clumps) {
+      // A centre disk and two lobes 120 degrees apart, all inside the envelope r.
+      const double a = rng.uniform(0, 2 * M_PI);
+      d.disks.push_back({x, y, 0.6 * r, 0});
+      for (double t : {a, a + 2 * M_PI / 3})
+        d.disks.push_back({x + 0.55 * r * std::cos(t), y + 0.55 * r * std::sin(t), 0.4 * r, 0});
+      // Trim the last clump's lobes so the element count is exact.
+      while (placed + static_cast<int>(d.disks.size()) > spec.elements) d.disks.pop_back();
+    } else {
+      d.disks.push_back({x, y, r, 0});
+    }
+    placed += static_cast<int>(d.disks.size());
+    w.add_body(d);
+  }
+  const double step_factor = std::pow(1.0 / f0, 1.0 / spec.growth_steps);
+  w.set_energy_guard(false);  // growth is not work: it would read as energy from nowhere
+  for (int s = 0; s < spec.growth_steps; ++s) {
+    w.scale_bodies(step_factor);
+    if (!w.step().ok()) throw std::runtime_error("dense bed: growth stopped: " + w.status().message);
+  }
+  // Lift the lid clear of the grains, then let the bed settle under gravity alone.
+  w.set_velocity(lid, 0, 0.5, 0);
+  for (int s = 0; s < 200 && w.status().ok(); ++s) w.step();
+  w.set_velocity(lid, 0, 0, 0);
+  w.set_energy_guard(true);
+  if (!w.run(spec.settle_steps).ok()) throw std::runtime_error("dense bed: settling stopped: " + w.status().message);
+  return w;
+}
+
+}  // namespace dem::scenes

@@ -1,0 +1,32 @@
+// Dense settled beds for the benchmark and for scenes that need a quick packed box: random
+// placement at reduced size, radius expansion under gravity inside a closed box, then the
+// lid is lifted and the bed settles.
+#pragma once
+
+#include <cstdint>
+
+#include "dem/executor.hpp"
+#include "dem/material.hpp"
+#include "dem/world.hpp"
+
+namespace dem::scenes {
+
+struct DenseBedSpec {
+  int elements = 10000;       // disks in the bed (3 per grain for clumps)
+  double rmin = 0.25e-3;      // m, grain (envelope) radius, uniform in [rmin, rmax]
+  double rmax = 1.0e-3;       // m
+  bool clumps = false;        // 3-disk clumps instead of single disks
+  double aspect = 4.0;        // bed width / height
+  double packing = 0.83;      // target area fraction of the grain envelopes
+  std::uint64_t seed = 1;
+  int growth_steps = 2000;
+  int settle_steps = 3000;
+  double gravity = 9.81;      // m/s^2
+  MaterialDef material;       // defaults to PAPER.md Table 2
+  bool table2 = true;         // use table2_material() instead of material
+};
+
+// The walls are bodies 0..2 (floor, left, right) and 3 (the lifted lid).
+World make_dense_bed(const DenseBedSpec& spec, Executor* ex = nullptr);
+
+}  // namespace dem::scenes

@@ -1,0 +1,593 @@
+// World construction, control, the step's outer loop, energy bookkeeping and guards.
+#include "dem/world.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+namespace dem {
+namespace {
+
+bool finite(double v) { return std::isfinite(v); }
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(4);
+  s << v;
+  return s.str();
+}
+
+[[noreturn]] void bad(const std::string& what) { throw std::invalid_argument(what); }
+
+}  // namespace
+
+const char* to_string(StopReason r) {
+  switch (r) {
+    case StopReason::none: return "none";
+    case StopReason::non_finite: return "non_finite";
+    case StopReason::left_domain: return "left_domain";
+    case StopReason::overlap: return "overlap";
+    case StopReason::energy_growth: return "energy_growth";
+  }
+  return "unknown";
+}
+
+World::World(const WorldDef& def, MaterialTable materials) : def_(def), materials_(std::move(materials)) {
+  if (!(def.xmax > def.xmin) || !(def.ymax > def.ymin) || !finite(def.xmin) || !finite(def.xmax) ||
+      !finite(def.ymin) || !finite(def.ymax))
+    bad("domain [" + fmt(def.xmin) + ", " + fmt(def.xmax) + "] x [" + fmt(def.ymin) + ", " + fmt(def.ymax) +
+        "] m is empty or not finite");
+  if (!finite(def.gx) || !finite(def.gy)) bad("gravity (" + fmt(def.gx) + ", " + fmt(def.gy) + ") is not finite");
+  if (!(def.dt_safety > 0) || !finite(def.dt_safety))
+    bad("dt_safety = " + fmt(def.dt_safety) + " must be > 0 (and <= 1 to be accepted)");
+  if (!(def.dt >= 0) || !finite(def.dt)) bad("dt = " + fmt(def.dt) + " s must be >= 0 (0 = from dt_safety)");
+  if (!(def.skin >= 0) || !finite(def.skin)) bad("skin = " + fmt(def.skin) + " m must be >= 0");
+  if (!(def.max_overlap_ratio > 0)) bad("max_overlap_ratio = " + fmt(def.max_overlap_ratio) + " must be > 0");
+  if (materials_.size() == 0) bad("the material table is empty: add at least one material");
+  belem_.push_back(0);
+  bcap_.push_back(0);
+}
+
+int World::add_body(const BodyDef& def) {
+  const int id = body_count();
+  const std::string who = "body " + std::to_string(id);
+  for (std::size_t k = 0; k < def.disks.size(); ++k) {
+    const DiskDef& d = def.disks[k];
+    if (!finite(d.x) || !finite(d.y)) bad(who + " disk " + std::to_string(k) + ": centre is not finite");
+    if (!(d.r > 0) || !finite(d.r)) bad(who + " disk " + std::to_string(k) + ": radius " + fmt(d.r) + " m must be > 0");
+    if (d.material < 0 || d.material >= materials_.size())
+      bad(who + " disk " + std::to_string(k) + ": material " + std::to_string(d.material) + " is not in the table (0.." +
+          std::to_string(materials_.size() - 1) + ")");
+  }
+  for (std::size_t k = 0; k < def.capsules.size(); ++k) {
+    const CapsuleDef& c = def.capsules[k];
+    if (!finite(c.ax) || !finite(c.ay) || !finite(c.bx) || !finite(c.by))
+      bad(who + " capsule " + std::to_string(k) + ": end points are not finite");
+    if (!(c.r >= 0) || !finite(c.r)) bad(who + " capsule " + std::to_string(k) + ": radius " + fmt(c.r) + " m must be >= 0");
+    if (c.material < 0 || c.material >= materials_.size())
+      bad(who + " capsule " + std::to_string(k) + ": material " + std::to_string(c.material) + " is not in the table");
+  }
+  if (!finite(def.vx) || !finite(def.vy) || !finite(def.omega)) bad(who + ": initial velocity is not finite");
+  if (!finite(def.fx) || !finite(def.fy)) bad(who + ": body force is not finite");
+
+  double mass = def.mass, inertia = def.inertia, cx = 0, cy = 0;
+  if (mass > 0) {
+    if ((def.fix & kFixOmega) == 0 && !(inertia > 0)) bad(who + ": a given mass needs a given inertia > 0 when rotation is free");
+  } else if (!def.disks.empty()) {
+    const double rho = materials_.material(def.disks[0].material).density;
+    std::vector<Disk> disks;
+    for (const DiskDef& d : def.disks) {
+      if (materials_.material(d.material).density != rho)
+        bad(who + ": its disks have different densities; a clump has one density");
+      disks.push_back({d.x, d.y, d.r});
+    }
+    const MassProperties mp = union_mass_properties(disks, rho, def_.mass_model);
+    mass = mp.mass;
+    inertia = mp.inertia;
+    cx = mp.cx;
+    cy = mp.cy;
+  } else if ((def.fix & kFixAll) != kFixAll) {
+    bad(who + ": a body without disks needs mass and inertia, or all axes fixed");
+  }
+  if (def.cx && def.cy) {
+    cx = *def.cx;
+    cy = *def.cy;
+  } else if (!(def.mass <= 0 && !def.disks.empty())) {
+    // Reference point of a body whose mass was given: the mean of its shapes.
+    double sx = 0, sy = 0;
+    int n = 0;
+    for (const DiskDef& d : def.disks) sx += d.x, sy += d.y, ++n;
+    for (const CapsuleDef& c : def.capsules) sx += 0.5 * (c.ax + c.bx), sy += 0.5 * (c.ay + c.by), ++n;
+    if (n > 0) cx = sx / n, cy = sy / n;
+  }
+
+  const double before = prepared_ ? mechanical_energy_now() : 0.0;
+  bx_.push_back(cx);
+  by_.push_back(cy);
+  ba_.push_back(0);
+  bvx_.push_back(def.vx);
+  bvy_.push_back(def.vy);
+  bw_.push_back(def.omega);
+  bfx_.push_back(0);
+  bfy_.push_back(0);
+  btq_.push_back(0);
+  bm_.push_back(mass);
+  bi_.push_back(inertia);
+  binv_m_.push_back(mass > 0 ? 1.0 / mass : 0.0);
+  binv_i_.push_back(inertia > 0 ? 1.0 / inertia : 0.0);
+  bex_.push_back(def.fx);
+  bey_.push_back(def.fy);
+  bfix_.push_back(def.fix);
+  servo_.emplace_back();
+  for (const DiskDef& d : def.disks) {
+    ex_x_.push_back(d.x);
+    ex_y_.push_back(d.y);
+    ex_r_.push_back(d.r);
+    ex_lx_.push_back(d.x - cx);
+    ex_ly_.push_back(d.y - cy);
+    ex_xref_.push_back(d.x);
+    ex_yref_.push_back(d.y);
+    ex_body_.push_back(static_cast<std::uint32_t>(id));
+    ex_mat_.push_back(static_cast<std::uint16_t>(d.material));
+  }
+  for (const CapsuleDef& c : def.capsules) {
+    cp_lax_.push_back(c.ax - cx);
+    cp_lay_.push_back(c.ay - cy);
+    cp_lbx_.push_back(c.bx - cx);
+    cp_lby_.push_back(c.by - cy);
+    cp_ax_.push_back(c.ax);
+    cp_ay_.push_back(c.ay);
+    cp_bx_.push_back(c.bx);
+    cp_by_.push_back(c.by);
+    cp_refx_.insert(cp_refx_.end(), {c.ax, c.bx});
+    cp_refy_.insert(cp_refy_.end(), {c.ay, c.by});
+    cp_r_.push_back(c.r);
+    cp_body_.push_back(static_cast<std::uint32_t>(id));
+    cp_mat_.push_back(static_cast<std::uint16_t>(c.material));
+  }
+  belem_.push_back(static_cast<std::uint32_t>(ex_x_.size()));
+  bcap_.push_back(static_cast<std::uint32_t>(cp_r_.size()));
+  // The contact list refers to elements by index, and new ones come last, so history stays
+  // valid; the new body only needs a rebuild and a fresh force evaluation.
+  need_rebuild_ = true;
+  if (prepared_) {
+    prepared_ = false;
+    forces_valid_ = false;
+    energy_offset_ += mechanical_energy_now() - before;
+  }
+  return id;
+}
+
+int World::add_wall(double ax, double ay, double bx, double by, int material, double vx, double vy) {
+  BodyDef def;
+  def.capsules.push_back({ax, ay, bx, by, 0.0, material});
+  def.vx = vx;
+  def.vy = vy;
+  def.fix = kFixAll | kNoGravity;
+  return add_body(def);
+}
+
+namespace {
+void check_body(int b, int n) {
+  if (b < 0 || b >= n) bad("body " + std::to_string(b) + " does not exist (0.." + std::to_string(n - 1) + ")");
+}
+}  // namespace
+
+void World::set_velocity(int body, double vx, double vy, double omega) {
+  check_body(body, body_count());
+  if (!finite(vx) || !finite(vy) || !finite(omega)) bad("set_velocity: velocity is not finite");
+  const double before = mechanical_energy_now();
+  const auto b = static_cast<std::size_t>(body);
+  bvx_[b] = vx;
+  bvy_[b] = vy;
+  bw_[b] = omega;
+  rebase_energy(before);
+}
+
+void World::set_fix(int body, std::uint8_t fix) {
+  check_body(body, body_count());
+  const auto b = static_cast<std::size_t>(body);
+  if ((fix & kFixAll) != kFixAll && !(bm_[b] > 0)) bad("body " + std::to_string(body) + " has no mass: it cannot be freed");
+  if ((fix & kFixOmega) == 0 && !(bi_[b] > 0)) bad("body " + std::to_string(body) + " has no inertia: rotation stays fixed");
+  const double before = mechanical_energy_now();
+  bfix_[b] = fix;
+  rebase_energy(before);
+  need_rebuild_ = true;  // effective masses of its contacts change
+  prepared_ = false;     // and so may the critical step
+}
+
+void World::set_body_force(int body, double fx, double fy) {
+  check_body(body, body_count());
+  if (!finite(fx) || !finite(fy)) bad("set_body_force: force is not finite");
+  const double before = mechanical_energy_now();
+  bex_[static_cast<std::size_t>(body)] = fx;
+  bey_[static_cast<std::size_t>(body)] = fy;
+  rebase_energy(before);
+}
+
+void World::set_servo(int body, const ServoDef& s) {
+  check_body(body, body_count());
+  const auto b = static_cast<std::size_t>(body);
+  const std::uint8_t need = s.axis == 0 ? kFixVx : kFixVy;
+  if (s.axis != 0 && s.axis != 1) bad("servo axis " + std::to_string(s.axis) + " must be 0 (x) or 1 (y)");
+  if ((bfix_[b] & need) == 0) bad("servo on body " + std::to_string(body) + ": its velocity on that axis must be fixed");
+  if (!finite(s.target) || !finite(s.gain) || !(s.max_speed > 0)) bad("servo: target, gain and max_speed > 0 must be finite");
+  servo_[b] = s;
+}
+
+void World::clear_servo(int body) {
+  check_body(body, body_count());
+  servo_[static_cast<std::size_t>(body)].reset();
+}
+
+void World::set_gravity(double gx, double gy) {
+  if (!finite(gx) || !finite(gy)) bad("gravity (" + fmt(gx) + ", " + fmt(gy) + ") is not finite");
+  const double before = mechanical_energy_now();
+  def_.gx = gx;
+  def_.gy = gy;
+  rebase_energy(before);
+}
+
+void World::scale_bodies(double f) {
+  if (!(f > 0) || !finite(f)) bad("scale factor " + fmt(f) + " must be > 0");
+  const double before = prepared_ ? mechanical_energy_now() : 0.0;
+  const bool sphere = def_.mass_model == MassModel::sphere;
+  const double fm = sphere ? f * f * f : f * f, fi = fm * f * f;
+  double rmax = 0;
+  for (std::size_t b = 0; b < bx_.size(); ++b) {
+    if ((bfix_[b] & kFixAll) == kFixAll || belem_[b] == belem_[b + 1]) continue;
+    for (std::uint32_t e = belem_[b]; e < belem_[b + 1]; ++e) {
+      ex_r_[e] *= f;
+      ex_lx_[e] *= f;
+      ex_ly_[e] *= f;
+      rmax = std::max(rmax, ex_r_[e]);
+    }
+    for (std::uint32_t c = bcap_[b]; c < bcap_[b + 1]; ++c) {
+      cp_lax_[c] *= f, cp_lay_[c] *= f, cp_lbx_[c] *= f, cp_lby_[c] *= f, cp_r_[c] *= f;
+    }
+    bm_[b] *= fm;
+    bi_[b] *= fi;
+    binv_m_[b] = bm_[b] > 0 ? 1.0 / bm_[b] : 0.0;
+    binv_i_[b] = bi_[b] > 0 ? 1.0 / bi_[b] : 0.0;
+  }
+  // Offsets grew too: place the elements now so the next step sees the new shapes.
+  bool in_domain = true;
+  int bad_element = -1;
+  update_positions(in_domain, bad_element);
+  if (f > 1) growth_ += (1.0 - 1.0 / f) * rmax;  // the largest disk grew by this much
+  if (f < 1) prepared_ = false;                  // lighter bodies: the critical step shrinks
+  if (prepared_) energy_offset_ += mechanical_energy_now() - before;
+}
+
+void World::set_energy_guard(bool on) {
+  if (on && !def_.check_energy && prepared_) {
+    // Start the balance afresh: whatever happened while it was off is not counted.
+    energy_.dissipated_damping = energy_.dissipated_friction = energy_.work_input = 0;
+    energy_offset_ = energy_.mechanical();
+    energy_scale_max_ = 0;
+  }
+  def_.check_energy = on;
+}
+
+void World::rebase_energy(double before) {
+  if (prepared_) energy_offset_ += mechanical_energy_now() - before;
+}
+
+void World::compute_dt() {
+  // sqrt(m/k) per free translational axis and sqrt(I/(k_s L^2)) for free rotation, with k the
+  // stiffest contact the body's shapes can make and L its largest lever arm.
+  const int nm = materials_.size();
+  std::vector<double> kmax(static_cast<std::size_t>(nm), 0.0), ksmax(static_cast<std::size_t>(nm), 0.0);
+  for (int a = 0; a < nm; ++a)
+    for (int b = 0; b < nm; ++b) {
+      kmax[a] = std::max({kmax[a], materials_.pair(a, b).kn, materials_.pair(a, b).ks});
+      ksmax[a] = std::max(ksmax[a], materials_.pair(a, b).ks);
+    }
+  double crit = std::numeric_limits<double>::infinity();
+  for (std::size_t b = 0; b < bx_.size(); ++b) {
+    const std::uint8_t f = bfix_[b];
+    if ((f & kFixAll) == kFixAll) continue;
+    double k = 0, ks = 0, lever = 0;
+    for (std::uint32_t e = belem_[b]; e < belem_[b + 1]; ++e) {
+      k = std::max(k, kmax[ex_mat_[e]]);
+      ks = std::max(ks, ksmax[ex_mat_[e]]);
+      lever = std::max(lever, std::hypot(ex_lx_[e], ex_ly_[e]) + ex_r_[e]);
+    }
+    for (std::uint32_t c = bcap_[b]; c < bcap_[b + 1]; ++c) {
+      k = std::max(k, kmax[cp_mat_[c]]);
+      ks = std::max(ks, ksmax[cp_mat_[c]]);
+      lever = std::max({lever, std::hypot(cp_lax_[c], cp_lay_[c]) + cp_r_[c], std::hypot(cp_lbx_[c], cp_lby_[c]) + cp_r_[c]});
+    }
+    if (k <= 0) continue;
+    if ((f & (kFixVx | kFixVy)) != (kFixVx | kFixVy)) crit = std::min(crit, std::sqrt(bm_[b] / k));
+    if ((f & kFixOmega) == 0 && ks > 0 && lever > 0) crit = std::min(crit, std::sqrt(bi_[b] / (ks * lever * lever)));
+  }
+  dt_crit_ = crit;
+  if (def_.dt > 0) {
+    if (def_.dt > crit && !def_.allow_unstable_dt)
+      bad("time step " + fmt(def_.dt) + " s is above the critical step " + fmt(crit) + " s (" +
+          fmt(def_.dt / crit) + " x); use at most " + fmt(crit) + " s, or dt_safety <= 1");
+    dt_ = def_.dt;
+  } else {
+    if (def_.dt_safety > 1.0 && !def_.allow_unstable_dt)
+      bad("dt_safety = " + fmt(def_.dt_safety) + " asks for a step above the critical step " + fmt(crit) +
+          " s; allowed: 0 < dt_safety <= 1 (default 0.2)");
+    if (!std::isfinite(crit)) bad("no free body with contacts: set dt explicitly");
+    dt_ = def_.dt_safety * crit;
+  }
+}
+
+double World::critical_dt() const {
+  if (prepared_) return dt_crit_;
+  World copy = *this;
+  copy.def_.allow_unstable_dt = true;
+  copy.compute_dt();
+  return copy.dt_crit_;
+}
+
+double World::dt() const {
+  if (prepared_) return dt_;
+  World copy = *this;
+  copy.compute_dt();
+  return copy.dt_;
+}
+
+double World::mechanical_energy_now() const {
+  double ke = 0, pe = 0;
+  for (std::size_t b = 0; b < bx_.size(); ++b) {
+    const std::uint8_t f = bfix_[b];
+    const double gm = (f & kNoGravity) ? 0.0 : bm_[b];
+    if (!(f & kFixVx)) ke += 0.5 * bm_[b] * bvx_[b] * bvx_[b], pe -= (gm * def_.gx + bex_[b]) * bx_[b];
+    if (!(f & kFixVy)) ke += 0.5 * bm_[b] * bvy_[b] * bvy_[b], pe -= (gm * def_.gy + bey_[b]) * by_[b];
+    if (!(f & kFixOmega)) ke += 0.5 * bi_[b] * bw_[b] * bw_[b];
+  }
+  return ke + pe + energy_.elastic;
+}
+
+void World::prepare() {
+  if (prepared_) return;
+  compute_dt();
+  if (skin_ <= 0 || def_.skin > 0) {
+    if (def_.skin > 0) {
+      skin_ = def_.skin;
+    } else {
+      double rmin = std::numeric_limits<double>::infinity();
+      for (double r : ex_r_) rmin = std::min(rmin, r);
+      skin_ = std::isfinite(rmin) ? 0.4 * rmin : 1e-3;
+    }
+  }
+  rolling_on_ = false;
+  for (const PairParams& p : materials_.pairs()) rolling_on_ |= p.rolling != RollingModel::none && p.rolling_friction > 0;
+  const bool first = counters_.steps == 0 && !forces_valid_ && energy_offset_ == 0;
+  need_rebuild_ = true;
+  rebuild();
+  if (!forces_valid_) compute_forces(false);
+  prepared_ = true;
+  const double e = mechanical_energy_now();
+  if (first) {
+    energy_offset_ = e;
+    // Energy scale for the growth guard when nothing moves yet: the weight of everything
+    // over the domain height.
+    double m = 0;
+    for (double v : bm_) m += v;
+    energy_floor_ = 1e-9 * (m * std::hypot(def_.gx, def_.gy) * (def_.ymax - def_.ymin) + 1e-300) +
+                    1e-6 * std::fabs(e - energy_.elastic);
+  }
+}
+
+double World::energy_residual() const {
+  return energy_.mechanical() + energy_.dissipated_damping + energy_.dissipated_friction - energy_.work_input -
+         energy_offset_;
+}
+
+Status World::trip(StopReason r, std::string msg) {
+  status_ = {r, std::move(msg)};
+  return status_;
+}
+
+Status World::step() {
+  if (!status_.ok()) return status_;
+  prepare();
+  const std::size_t nb = bx_.size();
+  for (std::size_t b = 0; b < nb; ++b) {
+    if (!servo_[b]) continue;
+    const ServoDef& s = *servo_[b];
+    const double measured = s.axis == 0 ? bfx_[b] : bfy_[b];
+    const double v = std::clamp(s.gain * (s.target - measured), -s.max_speed, s.max_speed);
+    (s.axis == 0 ? bvx_[b] : bvy_[b]) = v;
+  }
+  double work = 0;
+  bool ok = true;
+  integrate_first_half(work, ok);
+  if (!ok) return trip(StopReason::non_finite, "a body's position or velocity is not finite at step " +
+                                                   std::to_string(counters_.steps + 1));
+  bool in_domain = true;
+  int bad_element = -1;
+  const double disp2 = update_positions(in_domain, bad_element);
+  if (!in_domain) {
+    const auto e = static_cast<std::size_t>(bad_element);
+    return trip(StopReason::left_domain, "element " + std::to_string(bad_element) + " of body " +
+                                             std::to_string(ex_body_[e]) + " left the domain at (" + fmt(ex_x_[e]) +
+                                             ", " + fmt(ex_y_[e]) + ") m at t = " + fmt(time_) + " s");
+  }
+  if (need_rebuild_ || std::sqrt(disp2) + growth_ > 0.5 * skin_) rebuild();
+  compute_forces(true);
+  integrate_second_half(work, ok);
+  energy_.work_input += work;
+  time_ += dt_;
+  ++counters_.steps;
+  if (!ok) return trip(StopReason::non_finite, "a force or velocity is not finite at step " + std::to_string(counters_.steps));
+  if (counters_.max_overlap_ratio > def_.max_overlap_ratio)
+    return trip(StopReason::overlap, "overlap reached " + fmt(counters_.max_overlap_ratio) +
+                                         " of the smaller radius (limit " + fmt(def_.max_overlap_ratio) + ") at t = " +
+                                         fmt(time_) + " s: the contacts are too soft or the impact too fast");
+  if (def_.check_energy) {
+    // Contacts only dissipate, so without external work the mechanical energy cannot grow.
+    // The guard leaves dissipation out: its estimate is first order in dt, the growth of an
+    // unstable step is exponential.
+    const double excess = energy_.mechanical() - energy_offset_ - energy_.work_input;
+    const double in_play = energy_.kinetic_translational + energy_.kinetic_rotational + energy_.elastic +
+                           energy_.dissipated_damping + energy_.dissipated_friction + std::fabs(energy_.work_input);
+    energy_scale_max_ = std::max(energy_scale_max_, in_play);
+    const double scale = std::max(energy_scale_max_, energy_floor_);
+    if (excess > def_.energy_tolerance * scale)
+      return trip(StopReason::energy_growth,
+                  "energy grew by " + fmt(excess) + " J/m without external work (" + fmt(excess / scale) +
+                      " of the energy in play, limit " + fmt(def_.energy_tolerance) + ") at t = " + fmt(time_) +
+                      " s: the time step " + fmt(dt_) + " s is unstable");
+  }
+  return status_;
+}
+
+Status World::run(std::int64_t steps) {
+  for (std::int64_t s = 0; s < steps; ++s) {
+    Status st = step();
+    if (!st.ok()) return st;
+  }
+  return status_;
+}
+
+void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
+  const std::size_t nb = bx_.size();
+  const double h = 0.5 * dt_, dt = dt_;
+  partial_.resize(std::max(partial_.size(), chunk_count(nb)));
+  for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) {
+    Partial& p = partial_[chunk];
+    p.work = 0;
+    p.finite = true;
+    for (std::size_t b = b0; b < b1; ++b) {
+      const std::uint8_t f = bfix_[b];
+      const double gm = (f & kNoGravity) ? 0.0 : bm_[b];
+      const double fx = bfx_[b] + gm * def_.gx + bex_[b];
+      const double fy = bfy_[b] + gm * def_.gy + bey_[b];
+      if (f & kFixVx) p.work -= h * fx * bvx_[b]; else bvx_[b] += h * fx * binv_m_[b];
+      if (f & kFixVy) p.work -= h * fy * bvy_[b]; else bvy_[b] += h * fy * binv_m_[b];
+      if (f & kFixOmega) p.work -= h * btq_[b] * bw_[b]; else bw_[b] += h * btq_[b] * binv_i_[b];
+      bx_[b] += dt * bvx_[b];
+      by_[b] += dt * bvy_[b];
+      ba_[b] += dt * bw_[b];
+      p.finite &= std::isfinite(bx_[b] + by_[b] + ba_[b] + bvx_[b] + bvy_[b] + bw_[b]);
+    }
+  });
+  for (std::size_t c = 0; c < chunk_count(nb); ++c) {
+    fixed_work += partial_[c].work;
+    finite_ok &= partial_[c].finite;
+  }
+}
+
+double World::update_positions(bool& in_domain, int& bad_element) {
+  const std::size_t nb = bx_.size();
+  partial_.resize(std::max(partial_.size(), chunk_count(nb)));
+  for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) {
+    Partial& p = partial_[chunk];
+    p.max_disp2 = 0;
+    p.bad = -1;
+    for (std::size_t b = b0; b < b1; ++b) {
+      const std::uint32_t e0 = belem_[b], e1 = belem_[b + 1];
+      if (e1 == e0 + 1 && ex_lx_[e0] == 0.0 && ex_ly_[e0] == 0.0) {
+        ex_x_[e0] = bx_[b];
+        ex_y_[e0] = by_[b];
+      } else if (e1 > e0) {
+        const double c = std::cos(ba_[b]), s = std::sin(ba_[b]);
+        for (std::uint32_t e = e0; e < e1; ++e) {
+          ex_x_[e] = bx_[b] + c * ex_lx_[e] - s * ex_ly_[e];
+          ex_y_[e] = by_[b] + s * ex_lx_[e] + c * ex_ly_[e];
+        }
+      }
+      for (std::uint32_t e = e0; e < e1; ++e) {
+        const double dx = ex_x_[e] - ex_xref_[e], dy = ex_y_[e] - ex_yref_[e];
+        p.max_disp2 = std::max(p.max_disp2, dx * dx + dy * dy);
+        const bool inside = ex_x_[e] >= def_.xmin && ex_x_[e] <= def_.xmax && ex_y_[e] >= def_.ymin && ex_y_[e] <= def_.ymax;
+        if (!inside && p.bad < 0) p.bad = static_cast<int>(e);
+      }
+    }
+  });
+  double disp2 = 0;
+  for (std::size_t c = 0; c < chunk_count(nb); ++c) {
+    disp2 = std::max(disp2, partial_[c].max_disp2);
+    if (partial_[c].bad >= 0 && in_domain) in_domain = false, bad_element = partial_[c].bad;
+  }
+  // Capsules are few: update them in order.
+  for (std::size_t k = 0; k < cp_r_.size(); ++k) {
+    const std::size_t b = cp_body_[k];
+    const double c = std::cos(ba_[b]), s = std::sin(ba_[b]);
+    cp_ax_[k] = bx_[b] + c * cp_lax_[k] - s * cp_lay_[k];
+    cp_ay_[k] = by_[b] + s * cp_lax_[k] + c * cp_lay_[k];
+    cp_bx_[k] = bx_[b] + c * cp_lbx_[k] - s * cp_lby_[k];
+    cp_by_[k] = by_[b] + s * cp_lbx_[k] + c * cp_lby_[k];
+    const double da = std::pow(cp_ax_[k] - cp_refx_[2 * k], 2) + std::pow(cp_ay_[k] - cp_refy_[2 * k], 2);
+    const double db = std::pow(cp_bx_[k] - cp_refx_[2 * k + 1], 2) + std::pow(cp_by_[k] - cp_refy_[2 * k + 1], 2);
+    disp2 = std::max({disp2, da, db});
+  }
+  return disp2;
+}
+
+void World::integrate_second_half(double& fixed_work, bool& finite_ok) {
+  const std::size_t nb = bx_.size();
+  const double h = 0.5 * dt_;
+  for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) {
+    Partial& p = partial_[chunk];
+    p.work = p.ke_t = p.ke_r = p.pe = 0;
+    p.finite = true;
+    for (std::size_t b = b0; b < b1; ++b) {
+      const std::uint8_t f = bfix_[b];
+      const double gm = (f & kNoGravity) ? 0.0 : bm_[b];
+      const double fx = bfx_[b] + gm * def_.gx + bex_[b];
+      const double fy = bfy_[b] + gm * def_.gy + bey_[b];
+      if (f & kFixVx) {
+        p.work -= h * fx * bvx_[b];
+      } else {
+        bvx_[b] += h * fx * binv_m_[b];
+        p.ke_t += 0.5 * bm_[b] * bvx_[b] * bvx_[b];
+        p.pe -= (fx - bfx_[b]) * bx_[b];
+      }
+      if (f & kFixVy) {
+        p.work -= h * fy * bvy_[b];
+      } else {
+        bvy_[b] += h * fy * binv_m_[b];
+        p.ke_t += 0.5 * bm_[b] * bvy_[b] * bvy_[b];
+        p.pe -= (fy - bfy_[b]) * by_[b];
+      }
+      if (f & kFixOmega) {
+        p.work -= h * btq_[b] * bw_[b];
+      } else {
+        bw_[b] += h * btq_[b] * binv_i_[b];
+        p.ke_r += 0.5 * bi_[b] * bw_[b] * bw_[b];
+      }
+      p.finite &= std::isfinite(bfx_[b] + bfy_[b] + btq_[b] + bvx_[b] + bvy_[b] + bw_[b]);
+    }
+  });
+  energy_.kinetic_translational = energy_.kinetic_rotational = energy_.potential = 0;
+  for (std::size_t c = 0; c < chunk_count(nb); ++c) {
+    const Partial& p = partial_[c];
+    fixed_work += p.work;
+    energy_.kinetic_translational += p.ke_t;
+    energy_.kinetic_rotational += p.ke_r;
+    energy_.potential += p.pe;
+    finite_ok &= p.finite;
+  }
+}
+
+std::size_t World::bytes_allocated() const {
+  std::size_t n = 0;
+  auto add = [&n](const auto& v) { n += v.capacity() * sizeof(v[0]); };
+  for (const auto* v : {&bx_, &by_, &ba_, &bvx_, &bvy_, &bw_, &bfx_, &bfy_, &btq_, &bm_, &bi_, &binv_m_, &binv_i_, &bex_,
+                        &bey_, &ex_x_, &ex_y_, &ex_r_, &ex_lx_, &ex_ly_, &ex_xref_, &ex_yref_, &cp_lax_, &cp_lay_,
+                        &cp_lbx_, &cp_lby_, &cp_ax_, &cp_ay_, &cp_bx_, &cp_by_, &cp_refx_, &cp_refy_, &cp_r_,
+                        &ct_sqrt_meff_, &ct_spring_, &ct_roll_, &ct_fx_, &ct_fy_, &ct_px_, &ct_py_, &ct_mr_,
+                        &old_spring_, &old_roll_})
+    add(*v);
+  for (const auto* v : {&belem_, &bcap_, &ex_body_, &cp_body_, &ct_a_, &ct_b_, &ct_row_, &bref_begin_, &bref_, &old_a_,
+                        &old_b_, &old_row_, &count_, &cell_start_, &cell_items_, &elem_cell_})
+    add(*v);
+  add(bfix_);
+  add(ex_mat_);
+  add(cp_mat_);
+  add(ct_pair_);
+  n += servo_.capacity() * sizeof(servo_[0]) + partial_.capacity() * sizeof(Partial);
+  return n;
+}
+
+}  // namespace dem

@@ -1,0 +1,274 @@
+// The DEM world: rigid clumps of disks, capsule-shaped walls and tools, the contact list with
+// its history, and the velocity-Verlet step. Storage is struct-of-arrays; the step touches
+// flat arrays only and reports guard trips through Status, never by throwing.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "dem/contact_law.hpp"
+#include "dem/executor.hpp"
+#include "dem/mass_properties.hpp"
+#include "dem/material.hpp"
+
+namespace dem {
+
+// Raised by physics changes that alter results for the same inputs; part of job identity.
+inline constexpr int kPhysicsVersion = 1;
+
+enum class StopReason : std::uint8_t { none, non_finite, left_domain, overlap, energy_growth };
+const char* to_string(StopReason r);
+
+struct Status {
+  StopReason reason = StopReason::none;
+  std::string message;  // says what tripped, where and by how much
+  bool ok() const { return reason == StopReason::none; }
+};
+
+struct WorldDef {
+  // Domain: an element whose centre leaves it stops the run (m).
+  double xmin = -1.0, ymin = -1.0, xmax = 1.0, ymax = 1.0;
+  double gx = 0.0, gy = -9.81;  // gravity, m/s^2
+  MassModel mass_model = MassModel::disk;
+  double dt_safety = 0.2;  // dt = dt_safety x critical step when dt is 0; must be <= 1
+  double dt = 0.0;         // s; 0 = from dt_safety. A step above the critical one is refused.
+  double skin = 0.0;       // Verlet skin, m; 0 = 0.4 x the smallest disk radius
+  double max_overlap_ratio = 0.5;  // guard: overlap / smaller radius
+  bool check_energy = true;        // guard: mechanical energy may not grow beyond the work put in
+  double energy_tolerance = 0.2;   // ... by more than this fraction of the energy in play
+  bool allow_unstable_dt = false;  // tests only: accept a step above the critical one
+};
+
+// Velocity axes a body can have prescribed instead of integrated.
+enum Fix : std::uint8_t { kFixVx = 1, kFixVy = 2, kFixOmega = 4, kFixAll = 7, kNoGravity = 8 };
+
+struct DiskDef {
+  double x = 0, y = 0;  // centre in world coordinates at creation, m
+  double r = 0;         // m
+  int material = 0;
+};
+
+// A segment with rounded ends (a disk when a == b): walls, platens, wheel rim and lugs.
+struct CapsuleDef {
+  double ax = 0, ay = 0, bx = 0, by = 0;  // end points in world coordinates at creation, m
+  double r = 0;                           // rounding radius, m
+  int material = 0;
+};
+
+struct BodyDef {
+  std::vector<DiskDef> disks;
+  std::vector<CapsuleDef> capsules;
+  double vx = 0, vy = 0, omega = 0;  // m/s, rad/s
+  std::uint8_t fix = 0;              // Fix flags
+  // Mass and inertia come from the union of the disks unless given here (> 0); then the
+  // body's reference point is (cx, cy). A body without disks needs them given unless all
+  // its axes are fixed.
+  double mass = 0;     // kg/m
+  double inertia = 0;  // kg m^2/m
+  std::optional<double> cx, cy;  // m
+  double fx = 0, fy = 0;  // constant body force on top of gravity, N/m
+};
+
+// Drives one fixed velocity axis of a body to hold a target contact force:
+// v = clamp(gain (target - measured), -max_speed, max_speed). The loop is stable while
+// |gain| (c + k dt) < 1 for the dashpot c and stiffness k the body pushes against.
+struct ServoDef {
+  int axis = 1;            // 0 = x, 1 = y
+  double target = 0;       // N/m
+  double gain = 0;         // (m/s) per (N/m)
+  double max_speed = 0.1;  // m/s
+};
+
+struct Energy {
+  double kinetic_translational = 0;  // J/m, free axes only
+  double kinetic_rotational = 0;     // J/m
+  double potential = 0;              // J/m, of gravity and constant body forces (-F.x)
+  double elastic = 0;                // J/m, normal, tangential and rolling springs
+  double dissipated_damping = 0;     // J/m, cumulative: dashpots and the no-tension clip
+  double dissipated_friction = 0;    // J/m, cumulative: Coulomb sliding and rolling slip
+  double work_input = 0;             // J/m, cumulative: work of prescribed motion
+  double mechanical() const { return kinetic_translational + kinetic_rotational + potential + elastic; }
+};
+
+struct StepCounters {
+  std::int64_t steps = 0;
+  std::int64_t rebuilds = 0;
+  std::int64_t touching = 0;         // contacts with overlap at the last step
+  double max_overlap_ratio = 0;      // at the last step
+};
+
+class World {
+ public:
+  World(const WorldDef& def, MaterialTable materials);
+
+  // Structure. Ids are dense and stable.
+  int add_body(const BodyDef& def);
+  int add_wall(double ax, double ay, double bx, double by, int material, double vx = 0, double vy = 0);
+  void set_executor(Executor* ex) { ex_ = ex; }  // nullptr = run on the calling thread
+
+  // Control between steps.
+  void set_velocity(int body, double vx, double vy, double omega);
+  void set_fix(int body, std::uint8_t fix);
+  void set_body_force(int body, double fx, double fy);
+  void set_servo(int body, const ServoDef& servo);
+  void clear_servo(int body);
+  void set_gravity(double gx, double gy);
+  // Scales every body that has disks and a free axis about its centre by factor (radii,
+  // offsets, mass and inertia follow): the radius-expansion step of bed generation.
+  void scale_bodies(double factor);
+  // Turns the energy-growth guard off (e.g. while radii grow, which puts in elastic energy
+  // that is not work) and on again; switching it on restarts the energy balance.
+  void set_energy_guard(bool on);
+
+  // Time step: critical step from every free body's mass, inertia and stiffest contact.
+  double critical_dt() const;
+  double dt() const;
+
+  // Computes the step, builds the contact list and evaluates the first forces; step() calls
+  // it when needed. Throws std::invalid_argument when the requested step is unstable.
+  void prepare();
+  Status step();
+  Status run(std::int64_t steps);
+  const Status& status() const { return status_; }
+
+  // Observation (read-only).
+  int body_count() const { return static_cast<int>(bx_.size()); }
+  int element_count() const { return static_cast<int>(ex_x_.size()); }
+  int capsule_count() const { return static_cast<int>(cp_r_.size()); }
+  double time() const { return time_; }
+  const WorldDef& def() const { return def_; }
+  const MaterialTable& materials() const { return materials_; }
+  const Energy& energy() const { return energy_; }
+  // Mechanical energy plus dissipation minus work in, relative to the start (J/m).
+  double energy_residual() const;
+  const StepCounters& counters() const { return counters_; }
+  std::span<const double> body_x() const { return bx_; }
+  std::span<const double> body_y() const { return by_; }
+  std::span<const double> body_angle() const { return ba_; }
+  std::span<const double> body_vx() const { return bvx_; }
+  std::span<const double> body_vy() const { return bvy_; }
+  std::span<const double> body_omega() const { return bw_; }
+  std::span<const double> body_fx() const { return bfx_; }  // contact force, N/m
+  std::span<const double> body_fy() const { return bfy_; }
+  std::span<const double> body_torque() const { return btq_; }  // contact torque about the centre, N m/m
+  std::span<const double> body_mass() const { return bm_; }
+  std::span<const double> body_inertia() const { return bi_; }
+  std::span<const double> element_x() const { return ex_x_; }
+  std::span<const double> element_y() const { return ex_y_; }
+  std::span<const double> element_r() const { return ex_r_; }
+  std::span<const std::uint32_t> element_body() const { return ex_body_; }
+  std::uint8_t body_fix(int b) const { return bfix_[static_cast<std::size_t>(b)]; }
+  // Contacts of the last force evaluation: disk-disk first, then disk-capsule.
+  struct ContactView {
+    int element;      // the disk
+    int other;        // second disk, or capsule
+    bool capsule;     // other is a capsule
+    double fx, fy;    // force on the disk, N/m
+    double px, py;    // contact point, m
+  };
+  std::vector<ContactView> touching_contacts() const;
+  // Every candidate pair of the neighbour list (touching or not), as (element, element).
+  std::vector<std::pair<int, int>> neighbour_pairs() const;
+  // The same pairs found by an O(N^2) scan, for tests of the grid.
+  std::vector<std::pair<int, int>> brute_force_pairs() const;
+  // Bytes held by the engine's arrays (capacity), for the memory figure.
+  std::size_t bytes_allocated() const;
+
+  // Checkpoint: the full state to bytes and back; a world loaded from a checkpoint steps to
+  // the same bits as the one that wrote it.
+  std::vector<std::uint8_t> save() const;
+  static World load(std::span<const std::uint8_t> bytes);
+  std::uint64_t state_hash() const;
+
+ private:
+  World() = default;
+  void compute_dt();
+  void integrate_first_half(double& fixed_work, bool& finite);
+  double update_positions(bool& in_domain, int& bad_element);
+  void rebuild();
+  void compute_forces(bool update_history);
+  void integrate_second_half(double& fixed_work, bool& finite);
+  void rebase_energy(double before);
+  double mechanical_energy_now() const;
+  Status trip(StopReason r, std::string msg);
+  void grid_dims(double h);
+
+  WorldDef def_;
+  MaterialTable materials_;
+  SerialExecutor serial_;
+  Executor* ex_ = nullptr;  // not owned
+  Executor& exec() { return ex_ ? *ex_ : serial_; }
+
+  // Bodies.
+  std::vector<double> bx_, by_, ba_, bvx_, bvy_, bw_;  // m, rad, m/s, rad/s
+  std::vector<double> bfx_, bfy_, btq_;                // contact force N/m, torque N m/m
+  std::vector<double> bm_, bi_, binv_m_, binv_i_;      // kg/m, kg m^2/m and inverses (0 when fixed)
+  std::vector<double> bex_, bey_;                      // constant body force besides gravity, N/m
+  std::vector<std::uint8_t> bfix_;
+  std::vector<std::uint32_t> belem_, bcap_;            // first element / capsule, size n+1
+  std::vector<std::optional<ServoDef>> servo_;
+
+  // Disk elements (in the neighbour grid).
+  std::vector<double> ex_x_, ex_y_, ex_r_;  // world centre, radius, m
+  std::vector<double> ex_lx_, ex_ly_;       // offset from the body centre at angle 0, m
+  std::vector<double> ex_xref_, ex_yref_;   // centre at the last rebuild, m
+  std::vector<std::uint32_t> ex_body_;
+  std::vector<std::uint16_t> ex_mat_;
+
+  // Capsules (checked against the grid cells they span).
+  std::vector<double> cp_lax_, cp_lay_, cp_lbx_, cp_lby_;  // body frame, m
+  std::vector<double> cp_ax_, cp_ay_, cp_bx_, cp_by_;      // world, m
+  std::vector<double> cp_refx_, cp_refy_;                  // end a and b at the last rebuild (2 per capsule)
+  std::vector<double> cp_r_;
+  std::vector<std::uint32_t> cp_body_;
+  std::vector<std::uint16_t> cp_mat_;
+
+  // Contacts: [0, n_dd_) disk-disk (a < b elements, grouped by a), [n_dd_, n) disk-capsule
+  // (a element, b capsule, sorted by a then b).
+  std::vector<std::uint32_t> ct_a_, ct_b_;
+  std::vector<std::uint16_t> ct_pair_;
+  std::vector<double> ct_sqrt_meff_;  // sqrt(kg/m)
+  std::vector<double> ct_spring_;     // tangential spring history, N/m
+  std::vector<double> ct_roll_;       // rolling spring history, N m/m (only when rolling is on)
+  std::vector<double> ct_fx_, ct_fy_, ct_px_, ct_py_, ct_mr_;  // outputs per contact
+  std::vector<std::uint32_t> ct_row_;  // disk-disk rows per element, size n_elem+1
+  std::size_t n_dd_ = 0;
+  // Body gather lists: for body b, refs (contact << 1 | side) in [bref_begin_[b], bref_begin_[b+1]).
+  std::vector<std::uint32_t> bref_begin_, bref_;
+  // Rebuild scratch kept between rebuilds so the step does not allocate.
+  std::vector<std::uint32_t> old_a_, old_b_, old_row_, count_;
+  std::vector<double> old_spring_, old_roll_;
+  std::vector<std::uint32_t> cell_start_, cell_items_, elem_cell_;
+  int nx_ = 0, ny_ = 0;
+  double cell_h_ = 0;
+
+  // Per-chunk partial sums (fixed chunking keeps them thread-count independent).
+  struct Partial {
+    double elastic = 0, damp = 0, fric = 0, max_ratio = 0, ke_t = 0, ke_r = 0, pe = 0, work = 0;
+    std::int64_t touching = 0;
+    double max_disp2 = 0;
+    int bad = -1;
+    bool finite = true;
+  };
+  std::vector<Partial> partial_;
+  std::vector<PairConsts> pair_consts_;
+
+  bool prepared_ = false;
+  bool forces_valid_ = false;
+  bool need_rebuild_ = true;
+  bool rolling_on_ = false;
+  double dt_ = 0, dt_crit_ = 0, skin_ = 0;
+  double growth_ = 0;  // largest radius growth since the last rebuild, m
+  double time_ = 0;
+  Energy energy_;
+  double energy_offset_ = 0;  // mechanical energy at the start, adjusted on control changes
+  double energy_floor_ = 0;
+  double energy_scale_max_ = 0;
+  StepCounters counters_;
+  Status status_;
+};
+
+}  // namespace dem

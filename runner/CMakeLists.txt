@@ -1,0 +1,11 @@
+# regolith_runner: executor on TBB and the command line; `regolith` the executable.
+add_library(regolith_runner STATIC
+  tbb_executor.cpp
+  cli_validate.cpp
+  cli_bench.cpp
+)
+target_include_directories(regolith_runner PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(regolith_runner PUBLIC regolith_dem TBB::tbb CLI11::CLI11 Threads::Threads)
+
+add_executable(regolith main.cpp)
+target_link_libraries(regolith PRIVATE regolith_runner)

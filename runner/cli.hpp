@@ -1,0 +1,15 @@
+// The regolith command line: each subcommand registers itself on the app with an options
+// struct and a callback.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace runner {
+
+// Set by a subcommand's callback; main returns it.
+extern int g_exit_code;
+
+void add_validate_command(CLI::App& app);
+void add_bench_command(CLI::App& app);
+
+}  // namespace runner

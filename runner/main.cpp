@@ -1,0 +1,28 @@
+// regolith: batch DEM studies of a lugged rover wheel on lunar regolith.
+#include <cstdio>
+#include <exception>
+
+#include "runner/cli.hpp"
+
+namespace runner {
+int g_exit_code = 0;
+}
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "regolith runs small 2D discrete-element simulations of a lugged rover wheel on lunar regolith\n"
+      "(PAPER.md: Li et al., J. Terramechanics 47 (2010) 161-172) and checks its engine against closed forms.\n"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "regolith 0.1.0");
+  runner::add_validate_command(app);
+  runner::add_bench_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "regolith: %s\n", e.what());
+    return 1;
+  }
+  return runner::g_exit_code;
+}

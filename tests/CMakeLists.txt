@@ -1,0 +1,22 @@
+# GoogleTest suites mirroring the source folders.
+include(GoogleTest)
+
+function(regolith_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE regolith_runner GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endfunction()
+
+regolith_test(dem_tests
+  dem/mass_properties_test.cpp
+  dem/contact_law_test.cpp
+  dem/neighbor_search_test.cpp
+  dem/world_test.cpp
+  dem/validation_test.cpp
+)
+
+regolith_test(runner_tests
+  runner/cli_test.cpp
+)
+target_compile_definitions(runner_tests PRIVATE REGOLITH_BIN="$<TARGET_FILE:regolith>")
+add_dependencies(runner_tests regolith)

@@ -1,0 +1,264 @@
+// The world as a whole: thread-count independence, checkpoints, the time-step limit, the
+// guards, energy bookkeeping, kinematic bodies and servo walls.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "dem/random.hpp"
+#include "dem/scenes/packing.hpp"
+#include "dem/scenes/validation.hpp"
+#include "dem/world.hpp"
+#include "runner/tbb_executor.hpp"
+
+namespace dem {
+namespace {
+
+MaterialTable grain_and_wall(double mu = 0.18) {
+  MaterialDef g = scenes::table2_material();
+  g.friction = mu;
+  MaterialTable m;
+  m.add(g);
+  g.boundary = true;
+  m.add(g);
+  return m;
+}
+
+// A dense bed of 5,000 bodies (clumps and disks), shared by the determinism tests.
+const std::vector<std::uint8_t>& dense_bed() {
+  static const std::vector<std::uint8_t> bytes = [] {
+    scenes::DenseBedSpec spec;
+    spec.elements = 7500;  // 2,500 3-disk clumps ...
+    spec.clumps = true;
+    spec.growth_steps = 1500;
+    spec.settle_steps = 500;
+    runner::TbbExecutor ex(2);
+    return scenes::make_dense_bed(spec, &ex).save();
+  }();
+  return bytes;
+}
+
+TEST(World, BitIdenticalForAnyThreadCount) {
+  std::uint64_t reference = 0;
+  for (int threads : {1, 2, 4}) {
+    World w = World::load(dense_bed());
+    ASSERT_GE(w.body_count(), 2500);
+    runner::TbbExecutor ex(threads);
+    w.set_executor(&ex);
+    ASSERT_TRUE(w.run(10000).ok()) << w.status().message;
+    const std::uint64_t h = w.state_hash();
+    if (threads == 1) reference = h;
+    EXPECT_EQ(h, reference) << threads << " threads";
+  }
+}
+
+TEST(World, DisksOnlyBedIsBitIdenticalAcrossThreads) {
+  scenes::DenseBedSpec spec;
+  spec.elements = 5000;
+  spec.growth_steps = 1000;
+  spec.settle_steps = 200;
+  const std::vector<std::uint8_t> bed = scenes::make_dense_bed(spec).save();
+  std::uint64_t reference = 0;
+  for (int threads : {1, 2, 4}) {
+    World w = World::load(bed);
+    ASSERT_EQ(w.body_count(), 5004);
+    runner::TbbExecutor ex(threads);
+    w.set_executor(&ex);
+    ASSERT_TRUE(w.run(10000).ok()) << w.status().message;
+    if (threads == 1) reference = w.state_hash();
+    EXPECT_EQ(w.state_hash(), reference) << threads << " threads";
+  }
+}
+
+TEST(World, ResumeFromCheckpointGivesTheSameBits) {
+  World straight = World::load(dense_bed());
+  ASSERT_TRUE(straight.run(3000).ok());
+  const std::vector<std::uint8_t> mid = straight.save();
+  ASSERT_TRUE(straight.run(3000).ok());
+  World resumed = World::load(mid);
+  runner::TbbExecutor ex(2);
+  resumed.set_executor(&ex);
+  ASSERT_TRUE(resumed.run(3000).ok());
+  EXPECT_EQ(resumed.state_hash(), straight.state_hash());
+  EXPECT_EQ(resumed.time(), straight.time());
+  EXPECT_EQ(resumed.energy().dissipated_friction, straight.energy().dissipated_friction);
+}
+
+TEST(World, CorruptCheckpointIsRefused) {
+  std::vector<std::uint8_t> bytes = World::load(dense_bed()).save();
+  std::vector<std::uint8_t> cut(bytes.begin(), bytes.begin() + static_cast<long>(bytes.size() / 2));
+  EXPECT_THROW(World::load(cut), std::runtime_error);
+  bytes[0] = 'X';
+  EXPECT_THROW(World::load(bytes), std::runtime_error);
+}
+
+World one_disk_on_floor(const WorldDef& def) {
+  World w(def, grain_and_wall());
+  w.add_wall(-0.01, 0, 0.01, 0, 1);
+  BodyDef d;
+  d.disks.push_back({0, 0.25e-3, 0.25e-3, 0});
+  w.add_body(d);
+  return w;
+}
+
+TEST(World, StepAboveTheCriticalOneIsRefusedWithBothNumbers) {
+  WorldDef def;
+  def.xmin = def.ymin = -0.02;
+  def.xmax = def.ymax = 0.02;
+  def.dt_safety = 1.5;
+  World w = one_disk_on_floor(def);
+  try {
+    w.prepare();
+    FAIL() << "a safety of 1.5 was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("1.5"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("critical step"), std::string::npos) << e.what();
+  }
+  // The 0.25 mm disk (m = 2770 pi r^2 = 5.439e-4 kg/m): its spin against the tangential
+  // spring, sqrt(I / (ks r^2)) = sqrt(m / (2 ks)), is faster than sqrt(m / kn).
+  const double crit = std::sqrt(2770 * M_PI * 0.25e-3 * 0.25e-3 / (2 * 5e7));
+  def.dt_safety = 0.2;
+  def.dt = 1.5 * crit;
+  World explicit_dt = one_disk_on_floor(def);
+  EXPECT_NEAR(explicit_dt.critical_dt(), crit, 1e-12 * crit);
+  EXPECT_THROW(explicit_dt.step(), std::invalid_argument);
+}
+
+TEST(World, ForcedUnstableStepIsStoppedByTheEnergyGuard) {
+  // Undamped contacts in a small heap: at 2.5x the critical step leapfrog is unstable for the
+  // stiffest mode, and the energy guard must stop the run with a reason, not a NaN.
+  MaterialDef g = scenes::table2_material();
+  g.damping_ratio = g.damping_ratio_t = 0;
+  MaterialTable m;
+  m.add(g);
+  g.boundary = true;
+  m.add(g);
+  WorldDef def;
+  def.xmin = def.ymin = -0.02;
+  def.xmax = def.ymax = 0.02;
+  def.dt = 2.5 * std::sqrt(2770 * M_PI * 0.5e-3 * 0.5e-3 / 5e7);
+  def.allow_unstable_dt = true;
+  World w(def, m);
+  w.add_wall(-0.01, 0, 0.01, 0, 1);
+  for (int k = 0; k < 10; ++k) {
+    BodyDef d;
+    d.disks.push_back({(k % 5) * 1.0e-3, 0.5e-3 + (k / 5) * 1.0e-3, 0.5e-3, 0});
+    w.add_body(d);
+  }
+  const Status s = w.run(200000);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.reason, StopReason::energy_growth) << s.message;
+  EXPECT_NE(s.message.find("unstable"), std::string::npos) << s.message;
+  // Stopped means stopped: further steps return the same status.
+  EXPECT_EQ(w.step().reason, StopReason::energy_growth);
+}
+
+TEST(World, GuardsStopWithAReason) {
+  WorldDef def;
+  def.xmin = def.ymin = -0.02;
+  def.xmax = def.ymax = 0.02;
+  {
+    World w = one_disk_on_floor(def);
+    w.set_velocity(1, 50.0, 0, 0);  // leaves the domain in 0.4 ms
+    const Status s = w.run(100000);
+    EXPECT_EQ(s.reason, StopReason::left_domain) << s.message;
+    EXPECT_NE(s.message.find("left the domain"), std::string::npos);
+  }
+  {
+    World w = one_disk_on_floor(def);
+    w.set_velocity(1, 0, -400.0, 0);  // hits the floor hard enough to overlap > half its radius
+    const Status s = w.run(100000);
+    EXPECT_EQ(s.reason, StopReason::overlap) << s.message;
+  }
+  {
+    World w = one_disk_on_floor(def);
+    BodyDef feather;  // so light that a large force overflows its velocity
+    feather.disks.push_back({0, 0.01, 0.25e-3, 0});
+    feather.mass = 1e-300;
+    feather.inertia = 1e-300;
+    const int b = w.add_body(feather);
+    w.set_body_force(b, 1e300, 0);
+    const Status s = w.run(10);
+    EXPECT_EQ(s.reason, StopReason::non_finite) << s.message;
+  }
+  EXPECT_THROW(one_disk_on_floor(def).set_velocity(1, NAN, 0, 0), std::invalid_argument);
+}
+
+World settling_heap(double safety) {
+  World w(WorldDef{.xmin = -0.01, .ymin = -0.01, .xmax = 0.03, .ymax = 0.05, .dt_safety = safety}, grain_and_wall());
+  w.add_wall(0, 0, 0.02, 0, 1);
+  w.add_wall(0, 0, 0, 0.04, 1);
+  w.add_wall(0.02, 0, 0.02, 0.04, 1);
+  Random rng(3);
+  for (int k = 0; k < 200; ++k) {
+    BodyDef d;
+    d.disks.push_back({0.001 + (k % 10) * 2e-3, 0.001 + (k / 10) * 1.8e-3, rng.uniform(0.4e-3, 0.8e-3), 0});
+    if (k % 3 == 0) d.disks.push_back({d.disks[0].x + 0.3e-3, d.disks[0].y, 0.4e-3, 0});
+    d.vx = rng.uniform(-0.1, 0.1);
+    w.add_body(d);
+  }
+  return w;
+}
+
+TEST(World, EnergyBalanceClosesToFirstOrderInTheStep) {
+  // Dissipation is evaluated with the half-step velocities the forces see, which is first
+  // order in omega dt: at safety 0.2 it closes within 10 %, and halving the step halves the
+  // residual.
+  const auto relative_residual = [](double safety) {
+    World w = settling_heap(safety);
+    EXPECT_TRUE(w.run(static_cast<std::int64_t>(30000 * 0.2 / safety)).ok()) << w.status().message;
+    const Energy& e = w.energy();
+    EXPECT_GT(e.dissipated_damping, 0);
+    EXPECT_GT(e.dissipated_friction, 0);
+    return w.energy_residual() / (e.dissipated_damping + e.dissipated_friction);
+  };
+  const double coarse = relative_residual(0.2), fine = relative_residual(0.1);
+  EXPECT_LT(std::fabs(coarse), 0.1);
+  EXPECT_GT(std::fabs(fine / coarse), 0.3);
+  EXPECT_LT(std::fabs(fine / coarse), 0.7);
+}
+
+TEST(World, ClumpMassComesFromTheUnion) {
+  World w(WorldDef{}, grain_and_wall());
+  BodyDef d;
+  d.disks = {{0, 0, 1e-3, 0}, {1e-3, 0, 1e-3, 0}};
+  const int b = w.add_body(d);
+  // Two unit disks at distance r: union = 2 pi r^2 - lens, lens = 2 r^2 acos(1/2) - r^2 sqrt(3)/2.
+  const double r = 1e-3, lens = 2 * r * r * std::acos(0.5) - 0.5 * r * r * std::sqrt(3.0);
+  EXPECT_NEAR(w.body_mass()[b], 2770 * (2 * M_PI * r * r - lens), 1e-12 * 2770 * M_PI * r * r);
+  EXPECT_NEAR(w.body_x()[b], 0.5e-3, 1e-15);
+}
+
+TEST(World, KinematicAxesFollowThePrescription) {
+  // x and spin prescribed, y free under gravity: the wheel's way of moving.
+  World w(WorldDef{.gy = -1.63}, grain_and_wall());
+  BodyDef d;
+  d.disks.push_back({0, 0.5, 0.01, 0});
+  d.fix = kFixVx | kFixOmega;
+  d.vx = 0.02;
+  d.omega = -0.5;
+  const int b = w.add_body(d);
+  w.set_velocity(b, 0.02, 0, -0.5);
+  ASSERT_TRUE(w.run(1000).ok());
+  EXPECT_DOUBLE_EQ(w.body_vx()[b], 0.02);
+  EXPECT_DOUBLE_EQ(w.body_omega()[b], -0.5);
+  EXPECT_NEAR(w.body_vy()[b], -1.63 * w.time(), 1e-12);
+  EXPECT_NEAR(w.body_x()[b], 0.02 * w.time(), 1e-12);
+}
+
+TEST(World, ServoWallHoldsItsTargetForce) {
+  // A heavy disk resting on a floor is pressed by a servo-controlled lid with 5 N/m.
+  World w(WorldDef{.xmin = -0.01, .ymin = -0.01, .xmax = 0.01, .ymax = 0.01, .gy = 0}, grain_and_wall());
+  w.add_wall(-0.005, 0, 0.005, 0, 1);
+  const int lid = w.add_wall(-0.005, 2.005e-3, 0.005, 2.005e-3, 1);
+  BodyDef d;
+  d.disks.push_back({0, 1e-3, 1e-3, 0});
+  w.add_body(d);
+  // The grain pushes the lid up (+y); it must come down while it feels less than the target.
+  // Loop gain |gain| c_n = 0.2 per step (c_n = 923 kg/s/m for this disk) keeps the servo stable.
+  w.set_servo(lid, ServoDef{.axis = 1, .target = 5.0, .gain = -2e-4, .max_speed = 0.05});
+  ASSERT_TRUE(w.run(40000).ok()) << w.status().message;
+  EXPECT_NEAR(w.body_fy()[lid], 5.0, 0.01);
+}
+
+}  // namespace
+}  // namespace dem

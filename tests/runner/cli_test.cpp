@@ -1,0 +1,58 @@
+// End-to-end runs of the regolith executable.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "runner/json.hpp"
+
+namespace {
+
+struct Result {
+  int code = -1;
+  std::string out;
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(REGOLITH_BIN) + " " + args + " 2>/dev/null";
+  Result r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf{};
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+TEST(Cli, HelpTeachesTheCommands) {
+  const Result r = run("--help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("validate"), std::string::npos);
+  EXPECT_NE(r.out.find("bench"), std::string::npos);
+}
+
+TEST(Cli, UnknownCommandFails) { EXPECT_NE(run("frobnicate").code, 0); }
+
+TEST(Cli, BenchReportsThroughputAndIdenticalStates) {
+  const Result r = run("bench --elements 3000 --threads 1,2 --shape disk --element-steps 3e6 --format json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"element_steps_per_s\":"), std::string::npos);
+  EXPECT_NE(r.out.find("\"bytes_per_element\":"), std::string::npos);
+  // Both thread counts end in the same state.
+  const auto first = r.out.find("\"state_hash\":\"");
+  const auto second = r.out.find("\"state_hash\":\"", first + 1);
+  ASSERT_NE(second, std::string::npos);
+  EXPECT_EQ(r.out.substr(first + 14, 16), r.out.substr(second + 14, 16));
+}
+
+TEST(Json, EscapesAndNumbers) {
+  runner::Json j;
+  j.begin_object().field("a\"b", 1.5).field("n", 3).key("list").begin_array().value("x\n").value(true).end_array().end_object();
+  EXPECT_EQ(j.str(), "{\"a\\\"b\":1.5,\"n\":3,\"list\":[\"x\\n\",true]}");
+}
+
+}  // namespace
