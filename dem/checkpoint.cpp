@@ -134,7 +134,7 @@ PairParams get_pair(Reader& r) {
   X(bex_) X(bey_) X(bfix_) X(belem_) X(bcap_) X(ex_x_) X(ex_y_) X(ex_r_) X(ex_lx_) X(ex_ly_) X(ex_xref_)      \
   X(ex_yref_) X(ex_body_) X(ex_mat_) X(cp_lax_) X(cp_lay_) X(cp_lbx_) X(cp_lby_) X(cp_ax_) X(cp_ay_) X(cp_bx_) \
   X(cp_by_) X(cp_refx_) X(cp_refy_) X(cp_r_) X(cp_body_) X(cp_mat_) X(ct_a_) X(ct_b_) X(ct_pair_)             \
-  X(ct_sqrt_meff_) X(ct_spring_) X(ct_roll_) X(ct_fx_) X(ct_fy_) X(ct_px_) X(ct_py_) X(ct_mr_) X(ct_row_)     \
+  X(ct_sqrt_meff_) X(ct_spring_) X(ct_roll_) X(ct_out_)                                                          \
   X(bref_begin_) X(bref_)
 
 std::vector<std::uint8_t> World::save() const {
@@ -154,10 +154,9 @@ std::vector<std::uint8_t> World::save() const {
 #define X(m) w.vec(m);
   REGOLITH_WORLD_STATE(X)
 #undef X
-  w.pod<std::uint64_t>(servo_.size());
-  for (const auto& s : servo_) {
-    const ServoDef d = s.value_or(ServoDef{});
-    w.pod<std::uint8_t>(s.has_value());
+  w.pod<std::uint64_t>(servos_.size());
+  for (const auto& [b, d] : servos_) {
+    w.pod<std::uint32_t>(b);
     w.pod<std::int32_t>(d.axis);
     for (double v : {d.target, d.gain, d.max_speed}) w.pod(v);
   }
@@ -195,14 +194,14 @@ World World::load(std::span<const std::uint8_t> bytes) {
   REGOLITH_WORLD_STATE(X)
 #undef X
   const auto ns = r.pod<std::uint64_t>();
-  if (ns != w.bx_.size()) Reader::fail("servo count " + std::to_string(ns));
-  w.servo_.resize(ns);
-  for (auto& s : w.servo_) {
-    const bool has = r.pod<std::uint8_t>() != 0;
+  if (ns > w.bx_.size()) Reader::fail("servo count " + std::to_string(ns));
+  for (std::uint64_t k = 0; k < ns; ++k) {
+    const auto b = r.pod<std::uint32_t>();
     ServoDef d;
     d.axis = r.pod<std::int32_t>();
     for (double* v : {&d.target, &d.gain, &d.max_speed}) *v = r.pod<double>();
-    if (has) s = d;
+    if (b >= w.bx_.size() || (d.axis != 0 && d.axis != 1)) Reader::fail("servo on body " + std::to_string(b));
+    w.servos_.push_back({b, d});
   }
   w.n_dd_ = r.pod<std::uint64_t>();
   for (bool* b : {&w.prepared_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_}) *b = r.pod<bool>();
@@ -216,7 +215,7 @@ World World::load(std::span<const std::uint8_t> bytes) {
   const std::size_t nb = w.bx_.size(), ne = w.ex_x_.size(), nc = w.ct_a_.size();
   bool ok = w.belem_.size() == nb + 1 && w.bcap_.size() == nb + 1 && w.belem_.back() == ne &&
             w.bcap_.back() == w.cp_r_.size() && w.n_dd_ <= nc && w.ct_b_.size() == nc && w.ct_spring_.size() == nc &&
-            w.ct_fx_.size() == nc && (w.bref_begin_.empty() || w.bref_begin_.size() == nb + 1) &&
+            w.ct_out_.size() == nc && (w.bref_begin_.empty() || w.bref_begin_.size() == nb + 1) &&
             w.bref_.size() == 2 * nc && w.ex_body_.size() == ne;
   for (std::size_t c = 0; ok && c < nc; ++c)
     ok = w.ct_a_[c] < ne && (c < w.n_dd_ ? w.ct_b_[c] < ne : w.ct_b_[c] < w.cp_r_.size());

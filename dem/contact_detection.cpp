@@ -18,12 +18,30 @@ inline double segment_dist2(double px, double py, double ax, double ay, double b
   return dx * dx + dy * dy;
 }
 
+// Resizes a contact array, reserving an eighth more when it must grow: the list breathes
+// by a few percent between rebuilds, and doubling (resize's own policy) would waste memory.
+template <class T>
+void fit(std::vector<T>& v, std::size_t n, T value) {
+  if (n > v.capacity()) {
+    std::vector<T> next;
+    next.reserve(n + n / 8);
+    next.swap(v);  // v now has the new capacity; the old contents are dropped
+  }
+  v.assign(n, value);
+}
+
+template <class T>
+void fit_keep(std::vector<T>& v, std::size_t n) {
+  if (n > v.capacity()) v.reserve(n + n / 8);
+  v.resize(n);
+}
+
 }  // namespace
 
 void World::grid_dims(double h) {
   const double w = def_.xmax - def_.xmin, hgt = def_.ymax - def_.ymin;
   // Keep the grid no larger than a few cells per element.
-  const double max_cells = 4.0 * static_cast<double>(ex_x_.size()) + 1024.0;
+  const double max_cells = 2.0 * static_cast<double>(ex_x_.size()) + 1024.0;
   while ((w / h + 1) * (hgt / h + 1) > max_cells) h *= 1.5;
   cell_h_ = h;
   nx_ = std::max(1, static_cast<int>(std::ceil(w / h)));
@@ -44,17 +62,13 @@ void World::rebuild() {
   // Counting sort of the elements into cells; within a cell, elements keep index order.
   const std::size_t ncell = static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_);
   cell_start_.assign(ncell + 1, 0);
-  elem_cell_.resize(ne);
-  for (std::size_t e = 0; e < ne; ++e) {
-    elem_cell_[e] = cell_of(ex_x_[e], ex_y_[e]);
-    ++cell_start_[elem_cell_[e] + 1];
-  }
+  for (std::size_t e = 0; e < ne; ++e) ++cell_start_[cell_of(ex_x_[e], ex_y_[e]) + 1];
   for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
   cell_items_.resize(ne);
   {
     std::vector<std::uint32_t>& fill = count_;
     fill.assign(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t e = 0; e < ne; ++e) cell_items_[fill[elem_cell_[e]]++] = static_cast<std::uint32_t>(e);
+    for (std::size_t e = 0; e < ne; ++e) cell_items_[fill[cell_of(ex_x_[e], ex_y_[e])]++] = static_cast<std::uint32_t>(e);
   }
 
   // Keep the old list for the history merge.
@@ -62,18 +76,13 @@ void World::rebuild() {
   std::swap(old_b_, ct_b_);
   std::swap(old_spring_, ct_spring_);
   std::swap(old_roll_, ct_roll_);
-  std::swap(old_row_, ct_row_);
   const std::size_t old_dd = n_dd_;
-  if (old_row_.size() != ne + 1) {
-    // Elements were added: their rows are empty.
-    const std::uint32_t last = old_row_.empty() ? 0 : old_row_.back();
-    old_row_.resize(ne + 1, last);
-  }
 
   // Disk-disk candidates: j > i in the 3x3 block of cells, other body, gap below the skin.
   const auto scan = [&](std::size_t i, auto&& emit) {
-    const int cx = static_cast<int>(elem_cell_[i] % static_cast<std::uint32_t>(nx_));
-    const int cy = static_cast<int>(elem_cell_[i] / static_cast<std::uint32_t>(nx_));
+    const std::uint32_t cell = cell_of(ex_x_[i], ex_y_[i]);
+    const int cx = static_cast<int>(cell % static_cast<std::uint32_t>(nx_));
+    const int cy = static_cast<int>(cell / static_cast<std::uint32_t>(nx_));
     const double xi = ex_x_[i], yi = ex_y_[i], ri = ex_r_[i] + skin_;
     const std::uint32_t bi = ex_body_[i];
     for (int y = std::max(0, cy - 1); y <= std::min(ny_ - 1, cy + 1); ++y)
@@ -87,16 +96,18 @@ void World::rebuild() {
         }
       }
   };
-  ct_row_.assign(ne + 1, 0);
+  // Row starts of the new disk-disk list (scratch: the merged list is grouped by element).
+  std::vector<std::uint32_t>& row = count_;
+  row.assign(ne + 1, 0);
   for_chunks(exec(), ne, [&](std::size_t, std::size_t e0, std::size_t e1) {
     for (std::size_t i = e0; i < e1; ++i) {
       std::uint32_t n = 0;
       scan(i, [&](std::uint32_t) { ++n; });
-      ct_row_[i + 1] = n;
+      row[i + 1] = n;
     }
   });
-  for (std::size_t i = 0; i < ne; ++i) ct_row_[i + 1] += ct_row_[i];
-  const std::size_t n_dd = ct_row_[ne];
+  for (std::size_t i = 0; i < ne; ++i) row[i + 1] += row[i];
+  const std::size_t n_dd = row[ne];
 
   // Disk-capsule candidates, in (element, capsule) order.
   std::vector<std::pair<std::uint32_t, std::uint32_t>> caps;
@@ -122,19 +133,22 @@ void World::rebuild() {
   std::sort(caps.begin(), caps.end());
 
   const std::size_t n = n_dd + caps.size();
-  ct_a_.resize(n);
-  ct_b_.resize(n);
-  ct_spring_.assign(n, 0.0);
-  if (rolling_on_) ct_roll_.assign(n, 0.0); else ct_roll_.clear();
+  fit_keep(ct_a_, n);
+  fit_keep(ct_b_, n);
+  fit(ct_spring_, n, 0.0);
+  if (rolling_on_) fit(ct_roll_, n, 0.0); else ct_roll_.clear();
   // Fill the disk-disk rows (sorted by j) and carry history from the old rows.
   for_chunks(exec(), ne, [&](std::size_t, std::size_t e0, std::size_t e1) {
     for (std::size_t i = e0; i < e1; ++i) {
-      std::uint32_t w = ct_row_[i];
+      std::uint32_t w = row[i];
       scan(i, [&](std::uint32_t j) { ct_b_[w++] = j; });
-      std::sort(ct_b_.begin() + ct_row_[i], ct_b_.begin() + w);
-      std::uint32_t o = old_row_[i];
-      const std::uint32_t o_end = i + 1 < old_row_.size() ? std::min<std::uint32_t>(old_row_[i + 1], static_cast<std::uint32_t>(old_dd)) : o;
-      for (std::uint32_t c = ct_row_[i]; c < w; ++c) {
+      std::sort(ct_b_.begin() + row[i], ct_b_.begin() + w);
+      // The old disk-disk list is grouped by its first element too.
+      const auto first = old_a_.begin(), last = old_a_.begin() + static_cast<std::ptrdiff_t>(old_dd);
+      const auto lo = std::lower_bound(first, last, static_cast<std::uint32_t>(i));
+      auto o = static_cast<std::uint32_t>(lo - old_a_.begin());
+      const auto o_end = static_cast<std::uint32_t>(std::upper_bound(lo, last, static_cast<std::uint32_t>(i)) - old_a_.begin());
+      for (std::uint32_t c = row[i]; c < w; ++c) {
         ct_a_[c] = static_cast<std::uint32_t>(i);
         while (o < o_end && old_b_[o] < ct_b_[c]) ++o;
         if (o < o_end && old_b_[o] == ct_b_[c]) {
@@ -162,8 +176,8 @@ void World::rebuild() {
 
   // Per-contact constants: pair parameters and the effective mass for the dashpots
   // (a body whose translation is prescribed counts as infinitely heavy).
-  ct_pair_.resize(n);
-  ct_sqrt_meff_.resize(n);
+  fit_keep(ct_pair_, n);
+  fit_keep(ct_sqrt_meff_, n);
   const auto inv_eff = [&](std::uint32_t b) {
     return (bfix_[b] & (kFixVx | kFixVy)) == (kFixVx | kFixVy) ? 0.0 : binv_m_[b];
   };
@@ -178,11 +192,7 @@ void World::rebuild() {
       ct_sqrt_meff_[c] = inv > 0 ? std::sqrt(1.0 / inv) : 0.0;
     }
   });
-  ct_fx_.assign(n, 0.0);
-  ct_fy_.assign(n, 0.0);
-  ct_px_.assign(n, 0.0);
-  ct_py_.assign(n, 0.0);
-  if (rolling_on_) ct_mr_.assign(n, 0.0); else ct_mr_.clear();
+  fit(ct_out_, n, ContactOut{0, 0, 0, 0});
 
   // Gather lists: each body's contacts in contact order, so its force sum has a fixed order.
   const std::size_t nb = bx_.size();
@@ -193,7 +203,7 @@ void World::rebuild() {
     ++bref_begin_[body_b(c) + 1];
   }
   for (std::size_t b = 0; b < nb; ++b) bref_begin_[b + 1] += bref_begin_[b];
-  bref_.resize(2 * n);
+  fit_keep(bref_, 2 * n);
   count_.assign(bref_begin_.begin(), bref_begin_.end() - 1);
   for (std::size_t c = 0; c < n; ++c) {
     bref_[count_[ex_body_[ct_a_[c]]]++] = static_cast<std::uint32_t>(c << 1);

@@ -81,30 +81,64 @@ void World::compute_forces(bool update_history) {
   std::vector<Partial>& acc = partial_;
   for (std::size_t k = 0; k < chunks; ++k) acc[k].elastic = acc[k].damp = acc[k].fric = acc[k].max_ratio = 0, acc[k].touching = 0;
 
-  auto dd = [&]<bool kRolling>(std::size_t chunk, std::size_t c0, std::size_t c1) {
-    Partial& a = acc[chunk];
+  // Raw pointers: the loops store doubles, which the compiler must otherwise assume may
+  // alias every double member it reads.
+  const double* __restrict ex = ex_x_.data();
+  const double* __restrict ey = ex_y_.data();
+  const double* __restrict er = ex_r_.data();
+  const std::uint32_t* __restrict ebody = ex_body_.data();
+  const double* __restrict bx = bx_.data();
+  const double* __restrict by = by_.data();
+  const double* __restrict bvx = bvx_.data();
+  const double* __restrict bvy = bvy_.data();
+  const double* __restrict bw = bw_.data();
+  const std::uint32_t* __restrict ca = ct_a_.data();
+  const std::uint32_t* __restrict cb = ct_b_.data();
+  const std::uint16_t* __restrict cpair = ct_pair_.data();
+  const double* __restrict csm = ct_sqrt_meff_.data();
+  double* __restrict cspring = ct_spring_.data();
+  double* __restrict croll = ct_roll_.data();
+  ContactOut* __restrict out = ct_out_.data();
+  const double step_dt = dt_;
+  // Captured by value: pointers held in the closure would be reloaded on every iteration.
+  auto dd = [=, &acc, &pcs]<bool kRolling>(std::size_t chunk, std::size_t c0, std::size_t c1) {
+    Partial a;  // local, so the sums stay in registers (a heap struct may alias the outputs)
     for (std::size_t c = c0; c < c1; ++c) {
-      const std::uint32_t i = ct_a_[c], j = ct_b_[c];
-      const double dx = ex_x_[j] - ex_x_[i], dy = ex_y_[j] - ex_y_[i];
-      const double d2 = dx * dx + dy * dy, rs = ex_r_[i] + ex_r_[j];
-      const bool touching = d2 < rs * rs;
+      const std::uint32_t i = ca[c], j = cb[c];
+      const double dx = ex[j] - ex[i], dy = ey[j] - ey[i];
+      const double d2 = dx * dx + dy * dy, ri = er[i], rj = er[j], rs = ri + rj;
+      if (d2 >= rs * rs) {
+        // Open: no force; a spring left from an earlier touch is released.
+        const double old = cspring[c];
+        if (old != 0.0) {
+          a.fric += old * old * pcs[cpair[c]].half_inv_ks;
+          if (dt > 0) cspring[c] = 0.0;
+        }
+        out[c] = {0.0, 0.0, 0.0, 0.0};
+        if constexpr (kRolling) {
+          if (croll[c] != 0.0 && dt > 0) croll[c] = 0.0;
+        }
+        continue;
+      }
       const double d = std::sqrt(d2);
       const double inv = d > 0 ? 1.0 / d : 0.0;
       const double nx = d > 0 ? dx * inv : 1.0, ny = dy * inv;
       const double u = rs - d;
-      const double arm = ex_r_[i] - 0.5 * u;
-      const double px = ex_x_[i] + arm * nx, py = ex_y_[i] + arm * ny;
-      const std::uint32_t bi = ex_body_[i], bj = ex_body_[j];
+      const double arm = ri - 0.5 * u;
+      const double px = ex[i] + arm * nx, py = ey[i] + arm * ny;
+      const std::uint32_t bi = ebody[i], bj = ebody[j];
       // Contact-point velocities v + w x (p - X).
-      const double vrx = (bvx_[bi] - bw_[bi] * (py - by_[bi])) - (bvx_[bj] - bw_[bj] * (py - by_[bj]));
-      const double vry = (bvy_[bi] + bw_[bi] * (px - bx_[bi])) - (bvy_[bj] + bw_[bj] * (px - bx_[bj]));
-      const double ri = ex_r_[i], rj = ex_r_[j];
-      respond<kRolling>(pcs[ct_pair_[c]], ct_sqrt_meff_[c], touching, nx, ny, u, vrx, vry, bw_[bi] - bw_[bj],
-                        ri * rj / rs, u / std::min(ri, rj), dt_, dt, ct_spring_[c],
-                        kRolling ? &ct_roll_[c] : nullptr, ct_fx_[c], ct_fy_[c], kRolling ? &ct_mr_[c] : nullptr, a);
-      ct_px_[c] = px;
-      ct_py_[c] = py;
+      const double vrx = (bvx[bi] - bw[bi] * (py - by[bi])) - (bvx[bj] - bw[bj] * (py - by[bj]));
+      const double vry = (bvy[bi] + bw[bi] * (px - bx[bi])) - (bvy[bj] + bw[bj] * (px - bx[bj]));
+      double fx, fy, mr = 0;
+      respond<kRolling>(pcs[cpair[c]], csm[c], true, nx, ny, u, vrx, vry, bw[bi] - bw[bj], ri * rj / rs,
+                        u / std::min(ri, rj), step_dt, dt, cspring[c], kRolling ? &croll[c] : nullptr, fx, fy, &mr, a);
+      // Torques about each body's centre: (p - X) x F, and the rolling torque.
+      const double ta = (px - bx[bi]) * fy - (py - by[bi]) * fx + mr;
+      const double tb = -((px - bx[bj]) * fy - (py - by[bj]) * fx) - mr;
+      out[c] = {fx, fy, ta, tb};
     }
+    acc[chunk] = a;
   };
   auto dc = [&]<bool kRolling>(std::size_t chunk, std::size_t q0, std::size_t q1) {
     Partial& a = acc[chunks_dd + chunk];
@@ -128,11 +162,12 @@ void World::compute_forces(bool update_history) {
       const double vrx = (bvx_[bi] - bw_[bi] * (py - by_[bi])) - (bvx_[bj] - bw_[bj] * (py - by_[bj]));
       const double vry = (bvy_[bi] + bw_[bi] * (px - bx_[bi])) - (bvy_[bj] + bw_[bj] * (px - bx_[bj]));
       // Against a capsule the rolling radius is the disk's (the capsule counts as flat).
+      double fx, fy, mr = 0;
       respond<kRolling>(pcs[ct_pair_[c]], ct_sqrt_meff_[c], touching, nx, ny, u, vrx, vry, bw_[bi] - bw_[bj], ex_r_[i],
-                        u / ex_r_[i], dt_, dt, ct_spring_[c], kRolling ? &ct_roll_[c] : nullptr, ct_fx_[c],
-                        ct_fy_[c], kRolling ? &ct_mr_[c] : nullptr, a);
-      ct_px_[c] = px;
-      ct_py_[c] = py;
+                        u / ex_r_[i], dt_, dt, ct_spring_[c], kRolling ? &ct_roll_[c] : nullptr, fx, fy, &mr, a);
+      const double ta = (px - bx_[bi]) * fy - (py - by_[bi]) * fx + mr;
+      const double tb = -((px - bx_[bj]) * fy - (py - by_[bj]) * fx) - mr;
+      ct_out_[c] = {fx, fy, ta, tb};
     }
   };
   if (rolling_on_) {
@@ -142,26 +177,6 @@ void World::compute_forces(bool update_history) {
     for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) { dd.template operator()<false>(k, b, e); });
     for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
   }
-
-  // Gather: F = sum of +-f, torque = sum of (p - X) x (+-f) (+ rolling torque).
-  const std::size_t nb = bx_.size();
-  for_chunks(exec(), nb, [&](std::size_t, std::size_t b0, std::size_t b1) {
-    for (std::size_t b = b0; b < b1; ++b) {
-      double fx = 0, fy = 0, tq = 0;
-      for (std::uint32_t r = bref_begin_[b]; r < bref_begin_[b + 1]; ++r) {
-        const std::uint32_t c = bref_[r] >> 1;
-        const double sgn = (bref_[r] & 1u) ? -1.0 : 1.0;
-        const double cfx = sgn * ct_fx_[c], cfy = sgn * ct_fy_[c];
-        fx += cfx;
-        fy += cfy;
-        tq += (ct_px_[c] - bx_[b]) * cfy - (ct_py_[c] - by_[b]) * cfx;
-        if (rolling_on_) tq += sgn * ct_mr_[c];
-      }
-      bfx_[b] = fx;
-      bfy_[b] = fy;
-      btq_[b] = tq;
-    }
-  });
 
   double elastic = 0, damp = 0, fric = 0, max_ratio = 0;
   std::int64_t touching = 0;
@@ -183,12 +198,61 @@ void World::compute_forces(bool update_history) {
   forces_valid_ = true;
 }
 
+void World::gather(bool kick) {
+  // F = sum of +-f and T = sum of the side's torque, each body over its contacts in contact
+  // order. With kick, the second half-kick of velocity Verlet follows in the same pass,
+  // while the body's data is in cache.
+  const ContactOut* __restrict out = ct_out_.data();
+  const std::size_t nb = bx_.size();
+  const std::uint32_t* __restrict rbegin = bref_begin_.data();
+  const std::uint32_t* __restrict refs = bref_.data();
+  double* __restrict ofx = bfx_.data();
+  double* __restrict ofy = bfy_.data();
+  double* __restrict otq = btq_.data();
+  partial_.resize(std::max(partial_.size(), chunk_count(nb)));
+  for_chunks(exec(), nb, [=, this](std::size_t chunk, std::size_t b0, std::size_t b1) {
+    for (std::size_t b = b0; b < b1; ++b) {
+      double fx = 0, fy = 0, tq = 0;
+      for (std::uint32_t r = rbegin[b]; r < rbegin[b + 1]; ++r) {
+        const ContactOut& o = out[refs[r] >> 1];
+        if (refs[r] & 1u) {
+          fx -= o.fx;
+          fy -= o.fy;
+          tq += o.tb;
+        } else {
+          fx += o.fx;
+          fy += o.fy;
+          tq += o.ta;
+        }
+      }
+      ofx[b] = fx;
+      ofy[b] = fy;
+      otq[b] = tq;
+    }
+    if (kick) kick_second_half(chunk, b0, b1);
+  });
+}
+
 std::vector<World::ContactView> World::touching_contacts() const {
   std::vector<ContactView> out;
   for (std::size_t c = 0; c < ct_a_.size(); ++c) {
-    if (ct_fx_[c] == 0.0 && ct_fy_[c] == 0.0) continue;
-    out.push_back({static_cast<int>(ct_a_[c]), static_cast<int>(ct_b_[c]), c >= n_dd_, ct_fx_[c], ct_fy_[c], ct_px_[c],
-                   ct_py_[c]});
+    const ContactOut& o = ct_out_[c];
+    if (o.fx == 0.0 && o.fy == 0.0) continue;
+    // The contact point, from the geometry: on the line of centres (or to the capsule's
+    // closest point), R_a - u/2 from the disk's centre.
+    const std::uint32_t i = ct_a_[c], k = ct_b_[c];
+    double qx, qy, rb;
+    if (c < n_dd_) {
+      qx = ex_x_[k], qy = ex_y_[k], rb = ex_r_[k];
+    } else {
+      const double ux = cp_bx_[k] - cp_ax_[k], uy = cp_by_[k] - cp_ay_[k], len2 = ux * ux + uy * uy;
+      const double s = len2 > 0 ? std::clamp(((ex_x_[i] - cp_ax_[k]) * ux + (ex_y_[i] - cp_ay_[k]) * uy) / len2, 0.0, 1.0) : 0.0;
+      qx = cp_ax_[k] + s * ux, qy = cp_ay_[k] + s * uy, rb = cp_r_[k];
+    }
+    const double dx = qx - ex_x_[i], dy = qy - ex_y_[i], d = std::hypot(dx, dy);
+    const double u = ex_r_[i] + rb - d, arm = ex_r_[i] - 0.5 * u;
+    const double px = d > 0 ? ex_x_[i] + arm * dx / d : ex_x_[i], py = d > 0 ? ex_y_[i] + arm * dy / d : ex_y_[i];
+    out.push_back({static_cast<int>(i), static_cast<int>(k), c >= n_dd_, o.fx, o.fy, px, py});
   }
   return out;
 }

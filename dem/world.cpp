@@ -117,10 +117,14 @@ int World::add_body(const BodyDef& def) {
   bi_.push_back(inertia);
   binv_m_.push_back(mass > 0 ? 1.0 / mass : 0.0);
   binv_i_.push_back(inertia > 0 ? 1.0 / inertia : 0.0);
-  bex_.push_back(def.fx);
-  bey_.push_back(def.fy);
+  // Constant body forces are stored only once some body has one.
+  if (!bex_.empty() || def.fx != 0 || def.fy != 0) {
+    bex_.resize(bx_.size() - 1, 0.0);
+    bey_.resize(bx_.size() - 1, 0.0);
+    bex_.push_back(def.fx);
+    bey_.push_back(def.fy);
+  }
   bfix_.push_back(def.fix);
-  servo_.emplace_back();
   for (const DiskDef& d : def.disks) {
     ex_x_.push_back(d.x);
     ex_y_.push_back(d.y);
@@ -202,6 +206,7 @@ void World::set_body_force(int body, double fx, double fy) {
   check_body(body, body_count());
   if (!finite(fx) || !finite(fy)) bad("set_body_force: force is not finite");
   const double before = mechanical_energy_now();
+  if (bex_.empty()) bex_.assign(bx_.size(), 0.0), bey_.assign(bx_.size(), 0.0);
   bex_[static_cast<std::size_t>(body)] = fx;
   bey_[static_cast<std::size_t>(body)] = fy;
   rebase_energy(before);
@@ -214,12 +219,18 @@ void World::set_servo(int body, const ServoDef& s) {
   if (s.axis != 0 && s.axis != 1) bad("servo axis " + std::to_string(s.axis) + " must be 0 (x) or 1 (y)");
   if ((bfix_[b] & need) == 0) bad("servo on body " + std::to_string(body) + ": its velocity on that axis must be fixed");
   if (!finite(s.target) || !finite(s.gain) || !(s.max_speed > 0)) bad("servo: target, gain and max_speed > 0 must be finite");
-  servo_[b] = s;
+  for (auto& [body_id, def] : servos_)
+    if (body_id == b) {
+      def = s;
+      return;
+    }
+  servos_.push_back({static_cast<std::uint32_t>(b), s});
+  std::sort(servos_.begin(), servos_.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
 }
 
 void World::clear_servo(int body) {
   check_body(body, body_count());
-  servo_[static_cast<std::size_t>(body)].reset();
+  std::erase_if(servos_, [body](const auto& s) { return s.first == static_cast<std::uint32_t>(body); });
 }
 
 void World::set_gravity(double gx, double gy) {
@@ -255,7 +266,7 @@ void World::scale_bodies(double f) {
   // Offsets grew too: place the elements now so the next step sees the new shapes.
   bool in_domain = true;
   int bad_element = -1;
-  update_positions(in_domain, bad_element);
+  update_positions(in_domain, bad_element, false);
   if (f > 1) growth_ += (1.0 - 1.0 / f) * rmax;  // the largest disk grew by this much
   if (f < 1) prepared_ = false;                  // lighter bodies: the critical step shrinks
   if (prepared_) energy_offset_ += mechanical_energy_now() - before;
@@ -339,8 +350,9 @@ double World::mechanical_energy_now() const {
   for (std::size_t b = 0; b < bx_.size(); ++b) {
     const std::uint8_t f = bfix_[b];
     const double gm = (f & kNoGravity) ? 0.0 : bm_[b];
-    if (!(f & kFixVx)) ke += 0.5 * bm_[b] * bvx_[b] * bvx_[b], pe -= (gm * def_.gx + bex_[b]) * bx_[b];
-    if (!(f & kFixVy)) ke += 0.5 * bm_[b] * bvy_[b] * bvy_[b], pe -= (gm * def_.gy + bey_[b]) * by_[b];
+    const double ex = bex_.empty() ? 0.0 : bex_[b], ey = bey_.empty() ? 0.0 : bey_[b];
+    if (!(f & kFixVx)) ke += 0.5 * bm_[b] * bvx_[b] * bvx_[b], pe -= (gm * def_.gx + ex) * bx_[b];
+    if (!(f & kFixVy)) ke += 0.5 * bm_[b] * bvy_[b] * bvy_[b], pe -= (gm * def_.gy + ey) * by_[b];
     if (!(f & kFixOmega)) ke += 0.5 * bi_[b] * bw_[b] * bw_[b];
   }
   return ke + pe + energy_.elastic;
@@ -358,12 +370,13 @@ void World::prepare() {
       skin_ = std::isfinite(rmin) ? 0.4 * rmin : 1e-3;
     }
   }
+  shrink_storage();
   rolling_on_ = false;
   for (const PairParams& p : materials_.pairs()) rolling_on_ |= p.rolling != RollingModel::none && p.rolling_friction > 0;
   const bool first = counters_.steps == 0 && !forces_valid_ && energy_offset_ == 0;
   need_rebuild_ = true;
   rebuild();
-  if (!forces_valid_) compute_forces(false);
+  if (!forces_valid_) compute_forces(false), gather(false);
   prepared_ = true;
   const double e = mechanical_energy_now();
   if (first) {
@@ -375,6 +388,16 @@ void World::prepare() {
     energy_floor_ = 1e-9 * (m * std::hypot(def_.gx, def_.gy) * (def_.ymax - def_.ymin) + 1e-300) +
                     1e-6 * std::fabs(e - energy_.elastic);
   }
+}
+
+void World::shrink_storage() {
+  // Bodies arrive one by one; give back what vector growth over-reserved.
+  for (auto* v : {&bx_, &by_, &ba_, &bvx_, &bvy_, &bw_, &bfx_, &bfy_, &btq_, &bm_, &bi_, &binv_m_, &binv_i_, &bex_, &bey_,
+                  &ex_x_, &ex_y_, &ex_r_, &ex_lx_, &ex_ly_, &ex_xref_, &ex_yref_})
+    v->shrink_to_fit();
+  for (auto* v : {&belem_, &bcap_, &ex_body_}) v->shrink_to_fit();
+  bfix_.shrink_to_fit();
+  ex_mat_.shrink_to_fit();
 }
 
 double World::energy_residual() const {
@@ -390,10 +413,7 @@ Status World::trip(StopReason r, std::string msg) {
 Status World::step() {
   if (!status_.ok()) return status_;
   prepare();
-  const std::size_t nb = bx_.size();
-  for (std::size_t b = 0; b < nb; ++b) {
-    if (!servo_[b]) continue;
-    const ServoDef& s = *servo_[b];
+  for (const auto& [b, s] : servos_) {
     const double measured = s.axis == 0 ? bfx_[b] : bfy_[b];
     const double v = std::clamp(s.gain * (s.target - measured), -s.max_speed, s.max_speed);
     (s.axis == 0 ? bvx_[b] : bvy_[b]) = v;
@@ -405,7 +425,7 @@ Status World::step() {
                                                    std::to_string(counters_.steps + 1));
   bool in_domain = true;
   int bad_element = -1;
-  const double disp2 = update_positions(in_domain, bad_element);
+  const double disp2 = update_positions(in_domain, bad_element, true);
   if (!in_domain) {
     const auto e = static_cast<std::size_t>(bad_element);
     return trip(StopReason::left_domain, "element " + std::to_string(bad_element) + " of body " +
@@ -414,7 +434,8 @@ Status World::step() {
   }
   if (need_rebuild_ || std::sqrt(disp2) + growth_ > 0.5 * skin_) rebuild();
   compute_forces(true);
-  integrate_second_half(work, ok);
+  gather(true);
+  reduce_second_half(work, ok);
   energy_.work_input += work;
   time_ += dt_;
   ++counters_.steps;
@@ -449,27 +470,52 @@ Status World::run(std::int64_t steps) {
   return status_;
 }
 
+// Raw views of the body arrays for the integrator loops (see contact_forces.cpp on aliasing).
+struct BodyArrays {
+  double* __restrict x;
+  double* __restrict y;
+  double* __restrict a;
+  double* __restrict vx;
+  double* __restrict vy;
+  double* __restrict w;
+  const double* __restrict fx;
+  const double* __restrict fy;
+  const double* __restrict tq;
+  const double* __restrict m;
+  const double* __restrict inertia;
+  const double* __restrict inv_m;
+  const double* __restrict inv_i;
+  const double* __restrict ex;
+  const double* __restrict ey;
+  const std::uint8_t* __restrict fix;
+};
+
 void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
   const std::size_t nb = bx_.size();
-  const double h = 0.5 * dt_, dt = dt_;
+  const double h = 0.5 * dt_, dt = dt_, gx = def_.gx, gy = def_.gy;
   partial_.resize(std::max(partial_.size(), chunk_count(nb)));
+  const BodyArrays B{bx_.data(), by_.data(), ba_.data(), bvx_.data(), bvy_.data(), bw_.data(), bfx_.data(),
+                     bfy_.data(), btq_.data(), bm_.data(), bi_.data(), binv_m_.data(), binv_i_.data(),
+                     bex_.empty() ? nullptr : bex_.data(), bey_.empty() ? nullptr : bey_.data(), bfix_.data()};
   for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) {
-    Partial& p = partial_[chunk];
-    p.work = 0;
-    p.finite = true;
+    double work = 0;
+    bool finite = true;
     for (std::size_t b = b0; b < b1; ++b) {
-      const std::uint8_t f = bfix_[b];
-      const double gm = (f & kNoGravity) ? 0.0 : bm_[b];
-      const double fx = bfx_[b] + gm * def_.gx + bex_[b];
-      const double fy = bfy_[b] + gm * def_.gy + bey_[b];
-      if (f & kFixVx) p.work -= h * fx * bvx_[b]; else bvx_[b] += h * fx * binv_m_[b];
-      if (f & kFixVy) p.work -= h * fy * bvy_[b]; else bvy_[b] += h * fy * binv_m_[b];
-      if (f & kFixOmega) p.work -= h * btq_[b] * bw_[b]; else bw_[b] += h * btq_[b] * binv_i_[b];
-      bx_[b] += dt * bvx_[b];
-      by_[b] += dt * bvy_[b];
-      ba_[b] += dt * bw_[b];
-      p.finite &= std::isfinite(bx_[b] + by_[b] + ba_[b] + bvx_[b] + bvy_[b] + bw_[b]);
+      const std::uint8_t f = B.fix[b];
+      const double gm = (f & kNoGravity) ? 0.0 : B.m[b];
+      const double fx = B.fx[b] + gm * gx + (B.ex ? B.ex[b] : 0.0);
+      const double fy = B.fy[b] + gm * gy + (B.ey ? B.ey[b] : 0.0);
+      if (f & kFixVx) work -= h * fx * B.vx[b]; else B.vx[b] += h * fx * B.inv_m[b];
+      if (f & kFixVy) work -= h * fy * B.vy[b]; else B.vy[b] += h * fy * B.inv_m[b];
+      if (f & kFixOmega) work -= h * B.tq[b] * B.w[b]; else B.w[b] += h * B.tq[b] * B.inv_i[b];
+      B.x[b] += dt * B.vx[b];
+      B.y[b] += dt * B.vy[b];
+      B.a[b] += dt * B.w[b];
+      finite &= std::isfinite(B.x[b] + B.y[b] + B.a[b] + B.vx[b] + B.vy[b] + B.w[b]);
     }
+    partial_[chunk].work = work;
+    partial_[chunk].finite = finite;
+    place_elements(chunk, b0, b1);  // while the bodies are in cache
   });
   for (std::size_t c = 0; c < chunk_count(nb); ++c) {
     fixed_work += partial_[c].work;
@@ -477,33 +523,44 @@ void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
   }
 }
 
-double World::update_positions(bool& in_domain, int& bad_element) {
-  const std::size_t nb = bx_.size();
-  partial_.resize(std::max(partial_.size(), chunk_count(nb)));
-  for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) {
-    Partial& p = partial_[chunk];
-    p.max_disp2 = 0;
-    p.bad = -1;
-    for (std::size_t b = b0; b < b1; ++b) {
-      const std::uint32_t e0 = belem_[b], e1 = belem_[b + 1];
-      if (e1 == e0 + 1 && ex_lx_[e0] == 0.0 && ex_ly_[e0] == 0.0) {
-        ex_x_[e0] = bx_[b];
-        ex_y_[e0] = by_[b];
-      } else if (e1 > e0) {
-        const double c = std::cos(ba_[b]), s = std::sin(ba_[b]);
-        for (std::uint32_t e = e0; e < e1; ++e) {
-          ex_x_[e] = bx_[b] + c * ex_lx_[e] - s * ex_ly_[e];
-          ex_y_[e] = by_[b] + s * ex_lx_[e] + c * ex_ly_[e];
-        }
-      }
+void World::place_elements(std::size_t chunk, std::size_t b0, std::size_t b1) {
+  double max_disp2 = 0;
+  int bad = -1;
+  const double xmin = def_.xmin, xmax = def_.xmax, ymin = def_.ymin, ymax = def_.ymax;
+  double* __restrict ex = ex_x_.data();
+  double* __restrict ey = ex_y_.data();
+  const double* __restrict lx = ex_lx_.data();
+  const double* __restrict ly = ex_ly_.data();
+  const double* __restrict xr = ex_xref_.data();
+  const double* __restrict yr = ex_yref_.data();
+  for (std::size_t b = b0; b < b1; ++b) {
+    const std::uint32_t e0 = belem_[b], e1 = belem_[b + 1];
+    if (e1 == e0 + 1 && lx[e0] == 0.0 && ly[e0] == 0.0) {
+      ex[e0] = bx_[b];
+      ey[e0] = by_[b];
+    } else if (e1 > e0) {
+      const double c = std::cos(ba_[b]), s = std::sin(ba_[b]);
       for (std::uint32_t e = e0; e < e1; ++e) {
-        const double dx = ex_x_[e] - ex_xref_[e], dy = ex_y_[e] - ex_yref_[e];
-        p.max_disp2 = std::max(p.max_disp2, dx * dx + dy * dy);
-        const bool inside = ex_x_[e] >= def_.xmin && ex_x_[e] <= def_.xmax && ex_y_[e] >= def_.ymin && ex_y_[e] <= def_.ymax;
-        if (!inside && p.bad < 0) p.bad = static_cast<int>(e);
+        ex[e] = bx_[b] + c * lx[e] - s * ly[e];
+        ey[e] = by_[b] + s * lx[e] + c * ly[e];
       }
     }
-  });
+    for (std::uint32_t e = e0; e < e1; ++e) {
+      const double dx = ex[e] - xr[e], dy = ey[e] - yr[e];
+      max_disp2 = std::max(max_disp2, dx * dx + dy * dy);
+      const bool inside = ex[e] >= xmin && ex[e] <= xmax && ey[e] >= ymin && ey[e] <= ymax;
+      if (!inside && bad < 0) bad = static_cast<int>(e);
+    }
+  }
+  partial_[chunk].max_disp2 = max_disp2;
+  partial_[chunk].bad = bad;
+}
+
+double World::update_positions(bool& in_domain, int& bad_element, bool bodies_placed) {
+  const std::size_t nb = bx_.size();
+  partial_.resize(std::max(partial_.size(), chunk_count(nb)));
+  if (!bodies_placed)
+    for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) { place_elements(chunk, b0, b1); });
   double disp2 = 0;
   for (std::size_t c = 0; c < chunk_count(nb); ++c) {
     disp2 = std::max(disp2, partial_[c].max_disp2);
@@ -524,43 +581,51 @@ double World::update_positions(bool& in_domain, int& bad_element) {
   return disp2;
 }
 
-void World::integrate_second_half(double& fixed_work, bool& finite_ok) {
-  const std::size_t nb = bx_.size();
-  const double h = 0.5 * dt_;
-  for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) {
-    Partial& p = partial_[chunk];
-    p.work = p.ke_t = p.ke_r = p.pe = 0;
-    p.finite = true;
-    for (std::size_t b = b0; b < b1; ++b) {
-      const std::uint8_t f = bfix_[b];
-      const double gm = (f & kNoGravity) ? 0.0 : bm_[b];
-      const double fx = bfx_[b] + gm * def_.gx + bex_[b];
-      const double fy = bfy_[b] + gm * def_.gy + bey_[b];
-      if (f & kFixVx) {
-        p.work -= h * fx * bvx_[b];
-      } else {
-        bvx_[b] += h * fx * binv_m_[b];
-        p.ke_t += 0.5 * bm_[b] * bvx_[b] * bvx_[b];
-        p.pe -= (fx - bfx_[b]) * bx_[b];
-      }
-      if (f & kFixVy) {
-        p.work -= h * fy * bvy_[b];
-      } else {
-        bvy_[b] += h * fy * binv_m_[b];
-        p.ke_t += 0.5 * bm_[b] * bvy_[b] * bvy_[b];
-        p.pe -= (fy - bfy_[b]) * by_[b];
-      }
-      if (f & kFixOmega) {
-        p.work -= h * btq_[b] * bw_[b];
-      } else {
-        bw_[b] += h * btq_[b] * binv_i_[b];
-        p.ke_r += 0.5 * bi_[b] * bw_[b] * bw_[b];
-      }
-      p.finite &= std::isfinite(bfx_[b] + bfy_[b] + btq_[b] + bvx_[b] + bvy_[b] + bw_[b]);
+void World::kick_second_half(std::size_t chunk, std::size_t b0, std::size_t b1) {
+  const double h = 0.5 * dt_, gx = def_.gx, gy = def_.gy;
+  const BodyArrays B{bx_.data(), by_.data(), ba_.data(), bvx_.data(), bvy_.data(), bw_.data(), bfx_.data(),
+                     bfy_.data(), btq_.data(), bm_.data(), bi_.data(), binv_m_.data(), binv_i_.data(),
+                     bex_.empty() ? nullptr : bex_.data(), bey_.empty() ? nullptr : bey_.data(), bfix_.data()};
+  double work = 0, ke_t = 0, ke_r = 0, pe = 0;
+  bool finite = true;
+  for (std::size_t b = b0; b < b1; ++b) {
+    const std::uint8_t f = B.fix[b];
+    const double gm = (f & kNoGravity) ? 0.0 : B.m[b];
+    const double bodyx = gm * gx + (B.ex ? B.ex[b] : 0.0), bodyy = gm * gy + (B.ey ? B.ey[b] : 0.0);  // constant forces
+    const double fx = B.fx[b] + bodyx, fy = B.fy[b] + bodyy;
+    if (f & kFixVx) {
+      work -= h * fx * B.vx[b];
+    } else {
+      B.vx[b] += h * fx * B.inv_m[b];
+      ke_t += 0.5 * B.m[b] * B.vx[b] * B.vx[b];
+      pe -= bodyx * B.x[b];
     }
-  });
+    if (f & kFixVy) {
+      work -= h * fy * B.vy[b];
+    } else {
+      B.vy[b] += h * fy * B.inv_m[b];
+      ke_t += 0.5 * B.m[b] * B.vy[b] * B.vy[b];
+      pe -= bodyy * B.y[b];
+    }
+    if (f & kFixOmega) {
+      work -= h * B.tq[b] * B.w[b];
+    } else {
+      B.w[b] += h * B.tq[b] * B.inv_i[b];
+      ke_r += 0.5 * B.inertia[b] * B.w[b] * B.w[b];
+    }
+    finite &= std::isfinite(B.fx[b] + B.fy[b] + B.tq[b] + B.vx[b] + B.vy[b] + B.w[b]);
+  }
+  Partial& p = partial_[chunk];
+  p.work = work;
+  p.ke_t = ke_t;
+  p.ke_r = ke_r;
+  p.pe = pe;
+  p.finite = finite;
+}
+
+void World::reduce_second_half(double& fixed_work, bool& finite_ok) {
   energy_.kinetic_translational = energy_.kinetic_rotational = energy_.potential = 0;
-  for (std::size_t c = 0; c < chunk_count(nb); ++c) {
+  for (std::size_t c = 0; c < chunk_count(bx_.size()); ++c) {
     const Partial& p = partial_[c];
     fixed_work += p.work;
     energy_.kinetic_translational += p.ke_t;
@@ -576,17 +641,18 @@ std::size_t World::bytes_allocated() const {
   for (const auto* v : {&bx_, &by_, &ba_, &bvx_, &bvy_, &bw_, &bfx_, &bfy_, &btq_, &bm_, &bi_, &binv_m_, &binv_i_, &bex_,
                         &bey_, &ex_x_, &ex_y_, &ex_r_, &ex_lx_, &ex_ly_, &ex_xref_, &ex_yref_, &cp_lax_, &cp_lay_,
                         &cp_lbx_, &cp_lby_, &cp_ax_, &cp_ay_, &cp_bx_, &cp_by_, &cp_refx_, &cp_refy_, &cp_r_,
-                        &ct_sqrt_meff_, &ct_spring_, &ct_roll_, &ct_fx_, &ct_fy_, &ct_px_, &ct_py_, &ct_mr_,
+                        &ct_sqrt_meff_, &ct_spring_, &ct_roll_,
                         &old_spring_, &old_roll_})
     add(*v);
-  for (const auto* v : {&belem_, &bcap_, &ex_body_, &cp_body_, &ct_a_, &ct_b_, &ct_row_, &bref_begin_, &bref_, &old_a_,
-                        &old_b_, &old_row_, &count_, &cell_start_, &cell_items_, &elem_cell_})
+  for (const auto* v : {&belem_, &bcap_, &ex_body_, &cp_body_, &ct_a_, &ct_b_, &bref_begin_, &bref_, &old_a_,
+                        &old_b_, &count_, &cell_start_, &cell_items_})
     add(*v);
   add(bfix_);
   add(ex_mat_);
   add(cp_mat_);
   add(ct_pair_);
-  n += servo_.capacity() * sizeof(servo_[0]) + partial_.capacity() * sizeof(Partial);
+  add(ct_out_);
+  n += servos_.capacity() * sizeof(servos_[0]) + partial_.capacity() * sizeof(Partial);
   return n;
 }
 

@@ -187,14 +187,18 @@ class World {
   World() = default;
   void compute_dt();
   void integrate_first_half(double& fixed_work, bool& finite);
-  double update_positions(bool& in_domain, int& bad_element);
+  void place_elements(std::size_t chunk, std::size_t b0, std::size_t b1);
+  double update_positions(bool& in_domain, int& bad_element, bool bodies_placed);
   void rebuild();
   void compute_forces(bool update_history);
-  void integrate_second_half(double& fixed_work, bool& finite);
+  void gather(bool kick);
+  void kick_second_half(std::size_t chunk, std::size_t b0, std::size_t b1);
+  void reduce_second_half(double& fixed_work, bool& finite);
   void rebase_energy(double before);
   double mechanical_energy_now() const;
   Status trip(StopReason r, std::string msg);
   void grid_dims(double h);
+  void shrink_storage();
 
   WorldDef def_;
   MaterialTable materials_;
@@ -206,10 +210,10 @@ class World {
   std::vector<double> bx_, by_, ba_, bvx_, bvy_, bw_;  // m, rad, m/s, rad/s
   std::vector<double> bfx_, bfy_, btq_;                // contact force N/m, torque N m/m
   std::vector<double> bm_, bi_, binv_m_, binv_i_;      // kg/m, kg m^2/m and inverses (0 when fixed)
-  std::vector<double> bex_, bey_;                      // constant body force besides gravity, N/m
+  std::vector<double> bex_, bey_;                      // constant body force besides gravity, N/m (empty: none)
   std::vector<std::uint8_t> bfix_;
   std::vector<std::uint32_t> belem_, bcap_;            // first element / capsule, size n+1
-  std::vector<std::optional<ServoDef>> servo_;
+  std::vector<std::pair<std::uint32_t, ServoDef>> servos_;  // sorted by body
 
   // Disk elements (in the neighbour grid).
   std::vector<double> ex_x_, ex_y_, ex_r_;  // world centre, radius, m
@@ -233,15 +237,19 @@ class World {
   std::vector<double> ct_sqrt_meff_;  // sqrt(kg/m)
   std::vector<double> ct_spring_;     // tangential spring history, N/m
   std::vector<double> ct_roll_;       // rolling spring history, N m/m (only when rolling is on)
-  std::vector<double> ct_fx_, ct_fy_, ct_px_, ct_py_, ct_mr_;  // outputs per contact
-  std::vector<std::uint32_t> ct_row_;  // disk-disk rows per element, size n_elem+1
+  // Output of the force pass, one record per contact so the gather touches one cache line:
+  // force on side a (N/m) and the torque on each side's body about its centre (N m/m).
+  struct ContactOut {
+    double fx, fy, ta, tb;
+  };
+  std::vector<ContactOut> ct_out_;
   std::size_t n_dd_ = 0;
   // Body gather lists: for body b, refs (contact << 1 | side) in [bref_begin_[b], bref_begin_[b+1]).
   std::vector<std::uint32_t> bref_begin_, bref_;
   // Rebuild scratch kept between rebuilds so the step does not allocate.
-  std::vector<std::uint32_t> old_a_, old_b_, old_row_, count_;
+  std::vector<std::uint32_t> old_a_, old_b_, count_;
   std::vector<double> old_spring_, old_roll_;
-  std::vector<std::uint32_t> cell_start_, cell_items_, elem_cell_;
+  std::vector<std::uint32_t> cell_start_, cell_items_;
   int nx_ = 0, ny_ = 0;
   double cell_h_ = 0;
 

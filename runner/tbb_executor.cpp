@@ -1,10 +1,16 @@
-// oneTBB executor: one task per chunk, balanced by TBB's work stealing.
+// oneTBB executor. Each call splits its tasks into one contiguous block per thread, and a
+// thread takes the block of its own arena slot first: the same thread then works on the same
+// bodies and contacts call after call, so their cache lines stay in its core's caches
+// instead of moving between cores (which costs more than the work on some multi-die CPUs).
+// A thread that finds its block taken helps with the others, so no block waits on a thread
+// that did not join.
 #include "runner/tbb_executor.hpp"
 
+#include <atomic>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
-#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -18,10 +24,25 @@ TbbExecutor::TbbExecutor(int threads) : threads_(threads) {
 TbbExecutor::~TbbExecutor() = default;
 
 void TbbExecutor::run_tasks(std::size_t n_tasks, const std::function<void(std::size_t)>& fn) {
+  const std::size_t blocks = std::min<std::size_t>(static_cast<std::size_t>(threads_), n_tasks);
+  if (blocks <= 1) {
+    for (std::size_t t = 0; t < n_tasks; ++t) fn(t);
+    return;
+  }
+  std::unique_ptr<std::atomic<bool>[]> taken(new std::atomic<bool>[blocks]);
+  for (std::size_t b = 0; b < blocks; ++b) taken[b] = false;
+  const auto run_block = [&](std::size_t b) {
+    for (std::size_t t = b * n_tasks / blocks; t < (b + 1) * n_tasks / blocks; ++t) fn(t);
+  };
   arena_->execute([&] {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n_tasks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t t = r.begin(); t != r.end(); ++t) fn(t);
-    }, tbb::simple_partitioner());
+    tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t) {
+      const int slot = tbb::this_task_arena::current_thread_index();
+      const std::size_t me = slot >= 0 ? static_cast<std::size_t>(slot) % blocks : 0;
+      for (std::size_t k = 0; k < blocks; ++k) {
+        const std::size_t b = (me + k) % blocks;
+        if (!taken[b].exchange(true)) run_block(b);
+      }
+    }, tbb::static_partitioner());
   });
 }
 

@@ -69,22 +69,21 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   w.add_wall(0, 0, 0, 1.5 * height, 1);
   w.add_wall(width, 0, width, 1.5 * height, 1);
   const int lid = w.add_wall(0, height, width, height, 1);
-  int placed = 0;
-  for (std::size_t k = 0; k < radii.size(); ++k) {
-    const double r = radii[k] * f0, x = xs[k], y = ys[k];
+  // Bodies in Morton (Z-curve) order of their cells, so that neighbours in space are
+  // neighbours in memory and each thread's share of the bed is one compact region.
+  std::vector<std::size_t> order(radii.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  const auto morton = [&](std::size_t k) {
+    const auto cx = static_cast<std::uint32_t>(xs[k] / (2 * spec.rmax)), cy = static_cast<std::uint32_t>(ys[k] / (2 * spec.rmax));
+    std::uint64_t m = 0;
+    for (int bit = 0; bit < 16; ++bit)
+      m |= (static_cast<std::uint64_t>((cx >> bit) & 1u) << (2 * bit)) | (static_cast<std::uint64_t>((cy >> bit) & 1u) << (2 * bit + 1));
+    return m;
+  };
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return morton(a) < morton(b); });
+  for (std::size_t k : order) {
     BodyDef d;
-    if (spec.clumps) {
-      // A centre disk and two lobes 120 degrees apart, all inside the envelope r.
-      const double a = rng.uniform(0, 2 * M_PI);
-      d.disks.push_back({x, y, 0.6 * r, 0});
-      for (double t : {a, a + 2 * M_PI / 3})
-        d.disks.push_back({x + 0.55 * r * std::cos(t), y + 0.55 * r * std::sin(t), 0.4 * r, 0});
-      // Trim the last clump's lobes so the element count is exact.
-      while (placed + static_cast<int>(d.disks.size()) > spec.elements) d.disks.pop_back();
-    } else {
-      d.disks.push_back({x, y, r, 0});
-    }
-    placed += static_cast<int>(d.disks.size());
+    d.disks.push_back({xs[k], ys[k], radii[k] * f0, 0});
     w.add_body(d);
   }
   const double step_factor = std::pow(1.0 / f0, 1.0 / spec.growth_steps);
@@ -99,7 +98,32 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   w.set_velocity(lid, 0, 0, 0);
   w.set_energy_guard(true);
   if (!w.run(spec.settle_steps).ok()) throw std::runtime_error("dense bed: settling stopped: " + w.status().message);
-  return w;
+  if (!spec.clumps) return w;
+  // Each envelope becomes a 3-disk clump in its place (PAPER.md §2.1 step 4): a centre disk
+  // and two lobes 120 degrees apart, all inside the envelope; then the bed settles again.
+  World c(def, mats);
+  c.set_executor(ex);
+  c.add_wall(0, 0, width, 0, 1);
+  c.add_wall(0, 0, 0, 1.5 * height, 1);
+  c.add_wall(width, 0, width, 1.5 * height, 1);
+  c.add_wall(0, w.body_y()[lid], width, w.body_y()[lid], 1);
+  int placed = 0;
+  for (int k = 0; k < w.element_count(); ++k) {
+    const int b = static_cast<int>(w.element_body()[k]);
+    const double x = w.body_x()[b], y = w.body_y()[b], r = w.element_r()[k];
+    BodyDef d;
+    const double a = rng.uniform(0, 2 * M_PI);
+    d.disks.push_back({x, y, 0.7 * r, 0});
+    for (double t : {a, a + 2 * M_PI / 3})
+      d.disks.push_back({x + 0.5 * r * std::cos(t), y + 0.5 * r * std::sin(t), 0.45 * r, 0});
+    while (placed + static_cast<int>(d.disks.size()) > spec.elements) d.disks.pop_back();
+    placed += static_cast<int>(d.disks.size());
+    d.vx = w.body_vx()[b];
+    d.vy = w.body_vy()[b];
+    c.add_body(d);
+  }
+  if (!c.run(spec.settle_steps).ok()) throw std::runtime_error("dense bed: clump settling stopped: " + c.status().message);
+  return c;
 }
 
 }  // namespace dem::scenes

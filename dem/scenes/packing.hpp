@@ -1,6 +1,7 @@
-// Dense settled beds for the benchmark and for scenes that need a quick packed box: random
-// placement at reduced size, radius expansion under gravity inside a closed box, then the
-// lid is lifted and the bed settles.
+// Dense packed beds for the benchmark and for scenes that need a quick packed box: random
+// placement at reduced size, radius expansion of the grain envelopes inside a closed box,
+// then each envelope becomes a grain (a disk or a 3-disk clump) and the bed relaxes under
+// gravity with the lid lifted. The walls are bodies 0-2 (floor, left, right) and 3 (lid).
 #pragma once
 
 #include <cstdint>
@@ -17,7 +18,7 @@ struct DenseBedSpec {
   double rmax = 1.0e-3;       // m
   bool clumps = false;        // 3-disk clumps instead of single disks
   double aspect = 4.0;        // bed width / height
-  double packing = 0.83;      // target area fraction of the grain envelopes
+  double packing = 0.83;      // area fraction the grain envelopes grow to
   std::uint64_t seed = 1;
   int growth_steps = 2000;
   int settle_steps = 3000;
