@@ -118,9 +118,7 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
       d.disks.push_back({x + 0.5 * r * std::cos(t), y + 0.5 * r * std::sin(t), 0.45 * r, 0});
     while (placed + static_cast<int>(d.disks.size()) > spec.elements) d.disks.pop_back();
     placed += static_cast<int>(d.disks.size());
-    d.vx = w.body_vx()[b];
-    d.vy = w.body_vy()[b];
-    c.add_body(d);
+    c.add_body(d);  // at rest
   }
   if (!c.run(spec.settle_steps).ok()) throw std::runtime_error("dense bed: clump settling stopped: " + c.status().message);
   return c;
