@@ -1,6 +1,7 @@
 // Union-of-disks area moments by boundary-arc integration (Green's theorem), and the union of
 // spheres by slicing it parallel to the plane and integrating the 2D moments over height.
 #include "dem/mass_properties.hpp"
+#include "dem/quadrature.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -121,27 +122,6 @@ std::pair<double, double> reference_point(std::span<const Disk> disks) {
   return {sx / static_cast<double>(disks.size()), sy / static_cast<double>(disks.size())};
 }
 
-// Nodes and weights on [-1, 1] by Newton iteration on the Legendre polynomial P_n.
-std::vector<std::pair<double, double>> gauss_legendre(int n) {
-  std::vector<std::pair<double, double>> rule;
-  for (int i = 0; i < n; ++i) {
-    double x = std::cos(kPi * (i + 0.75) / (n + 0.5)), dp = 1;
-    for (int iter = 0; iter < 100; ++iter) {
-      double p0 = 1, p1 = x;
-      for (int k = 2; k <= n; ++k) {
-        const double p2 = ((2 * k - 1) * x * p1 - (k - 1) * p0) / k;
-        p0 = p1;
-        p1 = p2;
-      }
-      dp = n * (x * p1 - p0) / (x * x - 1);
-      const double step = p1 / dp;
-      x -= step;
-      if (std::abs(step) < 1e-16) break;
-    }
-    rule.emplace_back(x, 2 / ((1 - x * x) * dp * dp));
-  }
-  return rule;
-}
 
 // True where the point (px, py, ±sqrt(pz2)) lies strictly inside one of the spheres.
 bool inside_any(std::span<const Disk> disks, double px, double py, double pz2) {

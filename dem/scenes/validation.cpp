@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "dem/contact_law.hpp"
+#include "dem/quadrature.hpp"
 #include "dem/random.hpp"
 #include "dem/world.hpp"
 
@@ -20,30 +21,6 @@ MaterialDef boundary_copy(MaterialDef m, const char* name) {
   m.boundary = true;
   return m;
 }
-
-// Gauss-Legendre nodes and weights on [-1, 1] (Golub-Welsch free: Newton on P_n).
-struct Gauss {
-  std::vector<double> x, w;
-  explicit Gauss(int n) : x(static_cast<std::size_t>(n)), w(static_cast<std::size_t>(n)) {
-    for (int i = 0; i < n; ++i) {
-      double z = std::cos(M_PI * (i + 0.75) / (n + 0.5)), dp = 0;
-      for (int it = 0; it < 100; ++it) {
-        double p0 = 1, p1 = z;
-        for (int k = 2; k <= n; ++k) {
-          const double p2 = ((2.0 * k - 1) * z * p1 - (k - 1.0) * p0) / k;
-          p0 = p1;
-          p1 = p2;
-        }
-        dp = n * (z * p1 - p0) / (z * z - 1);
-        const double dz = p1 / dp;
-        z -= dz;
-        if (std::fabs(dz) < 1e-16) break;
-      }
-      x[static_cast<std::size_t>(i)] = z;
-      w[static_cast<std::size_t>(i)] = 2.0 / ((1 - z * z) * dp * dp);
-    }
-  }
-};
 
 }  // namespace
 
@@ -296,14 +273,14 @@ double union_polar_by_sweep(const std::vector<Disk>& disks, double cx, double cy
       xs.push_back(mx - h * dy / d);
     }
   std::sort(xs.begin(), xs.end());
-  const Gauss g(48);
+  const std::vector<std::pair<double, double>> g = gauss_legendre(48);
   double polar = 0;
   std::vector<std::pair<double, double>> iv;
   for (std::size_t k = 0; k + 1 < xs.size(); ++k) {
     const double a = xs[k], b = xs[k + 1];
     if (b - a <= 0) continue;
-    for (std::size_t q = 0; q < g.x.size(); ++q) {
-      const double t = 0.5 * M_PI * (g.x[q] + 1);
+    for (const auto& [node, weight] : g) {
+      const double t = 0.5 * M_PI * (node + 1);
       const double x = a + 0.5 * (b - a) * (1 - std::cos(t));
       const double jac = 0.5 * (b - a) * std::sin(t) * 0.5 * M_PI;
       iv.clear();
@@ -325,7 +302,7 @@ double union_polar_by_sweep(const std::vector<Disk>& disks, double cx, double cy
         else close(), lo = y0, hi = y1;
       }
       if (open) close();
-      polar += g.w[q] * jac * f;
+      polar += weight * jac * f;
     }
   }
   return polar;
