@@ -1,6 +1,7 @@
 // Tests for union-of-disks / union-of-spheres mass properties against closed forms and against
 // independent integrations (x-sweeps of the union, solids of revolution, slicing across the plane).
 #include "dem/mass_properties.hpp"
+#include "dem/quadrature.hpp"
 
 #include <gtest/gtest.h>
 
@@ -27,24 +28,20 @@ constexpr double kRho = 2650.0;  // kg/m^3
 
 double rel(double actual, double expected) { return std::abs(actual - expected) / std::abs(expected); }
 
-// Independent Gauss–Legendre rule on [-1, 1] (Golub–Welsch would do too; Newton is enough).
-std::vector<std::pair<double, double>> gl_rule(int n) {
-  std::vector<std::pair<double, double>> rule;
-  for (int i = 0; i < n; ++i) {
-    double x = std::cos(kPi * (i + 0.75) / (n + 0.5)), dp = 1;
-    for (int it = 0; it < 100; ++it) {
-      double p0 = 1, p1 = x;
-      for (int k = 2; k <= n; ++k) {
-        const double p2 = ((2 * k - 1) * x * p1 - (k - 1) * p0) / k;
-        p0 = p1;
-        p1 = p2;
-      }
-      dp = n * (x * p1 - p0) / (x * x - 1);
-      x -= p1 / dp;
+// The reference integrations below use the engine's Gauss-Legendre rule, checked here on
+// its own: n points integrate polynomials up to degree 2n - 1 exactly.
+std::vector<std::pair<double, double>> gl_rule(int n) { return dem::gauss_legendre(n); }
+
+TEST(GaussLegendre, IntegratesPolynomialsOfDegree2nMinus1Exactly) {
+  for (int n : {4, 7, 16, 40}) {
+    const auto rule = gl_rule(n);
+    for (int p = 0; p <= 2 * n - 1; ++p) {
+      double sum = 0;
+      for (const auto& [x, w] : rule) sum += w * std::pow(x, p);
+      const double exact = p % 2 ? 0.0 : 2.0 / (p + 1);
+      EXPECT_NEAR(sum, exact, 1e-13) << "n " << n << " degree " << p;
     }
-    rule.emplace_back(x, 2 / ((1 - x * x) * dp * dp));
   }
-  return rule;
 }
 
 using Moments = std::array<double, 4>;  // ∫ 1, ∫ x, ∫ y, ∫ (x^2 + y^2) over the region
