@@ -56,6 +56,12 @@ class Reader {
     if (n) std::memcpy(v.data(), bytes.data() + at, n * sizeof(T));
     at += n * sizeof(T);
   }
+  // A bool stored as one byte; anything but 0 or 1 means a damaged file.
+  bool flag() {
+    const auto v = pod<std::uint8_t>();
+    if (v > 1) fail("flag byte " + std::to_string(v));
+    return v == 1;
+  }
   std::string str() {
     const auto n = pod<std::uint64_t>();
     need(n);
@@ -76,8 +82,8 @@ void put_material(Writer& w, const MaterialDef& m) {
   for (double v : {m.density, m.kn, m.ks, m.friction, m.damping_ratio, m.damping_ratio_t, m.rolling_friction,
                    m.rolling_stiffness_coeff})
     w.pod(v);
-  w.pod(m.rolling);
-  w.pod(m.boundary);
+  w.pod<std::uint8_t>(static_cast<std::uint8_t>(m.rolling));
+  w.pod<std::uint8_t>(m.boundary);
 }
 
 MaterialDef get_material(Reader& r) {
@@ -86,8 +92,10 @@ MaterialDef get_material(Reader& r) {
   for (double* v : {&m.density, &m.kn, &m.ks, &m.friction, &m.damping_ratio, &m.damping_ratio_t, &m.rolling_friction,
                     &m.rolling_stiffness_coeff})
     *v = r.pod<double>();
-  m.rolling = r.pod<RollingModel>();
-  m.boundary = r.pod<bool>();
+  const auto rolling = r.pod<std::uint8_t>();
+  if (rolling > 2) Reader::fail("rolling model " + std::to_string(rolling));
+  m.rolling = static_cast<RollingModel>(rolling);
+  m.boundary = r.flag();
   return m;
 }
 
@@ -97,9 +105,9 @@ void put_def(Writer& w, const WorldDef& d) {
   for (double v : {d.xmin, d.ymin, d.xmax, d.ymax, d.gx, d.gy, d.dt_safety, d.dt, d.skin, d.max_overlap_ratio,
                    d.energy_tolerance})
     w.pod(v);
-  w.pod(d.mass_model);
-  w.pod(d.check_energy);
-  w.pod(d.allow_unstable_dt);
+  w.pod<std::uint8_t>(d.mass_model == MassModel::disk ? 0 : 1);
+  w.pod<std::uint8_t>(d.check_energy);
+  w.pod<std::uint8_t>(d.allow_unstable_dt);
 }
 
 WorldDef get_def(Reader& r) {
@@ -107,22 +115,26 @@ WorldDef get_def(Reader& r) {
   for (double* v : {&d.xmin, &d.ymin, &d.xmax, &d.ymax, &d.gx, &d.gy, &d.dt_safety, &d.dt, &d.skin,
                     &d.max_overlap_ratio, &d.energy_tolerance})
     *v = r.pod<double>();
-  d.mass_model = r.pod<MassModel>();
-  d.check_energy = r.pod<bool>();
-  d.allow_unstable_dt = r.pod<bool>();
+  const auto model = r.pod<std::uint8_t>();
+  if (model > 1) Reader::fail("mass model " + std::to_string(model));
+  d.mass_model = model == 0 ? MassModel::disk : MassModel::sphere;
+  d.check_energy = r.flag();
+  d.allow_unstable_dt = r.flag();
   return d;
 }
 
 void put_pair(Writer& w, const PairParams& p) {
   for (double v : {p.kn, p.ks, p.friction, p.zeta_n, p.zeta_t, p.rolling_friction, p.rolling_stiffness_coeff}) w.pod(v);
-  w.pod(p.rolling);
+  w.pod<std::uint8_t>(static_cast<std::uint8_t>(p.rolling));
 }
 
 PairParams get_pair(Reader& r) {
   PairParams p;
   for (double* v : {&p.kn, &p.ks, &p.friction, &p.zeta_n, &p.zeta_t, &p.rolling_friction, &p.rolling_stiffness_coeff})
     *v = r.pod<double>();
-  p.rolling = r.pod<RollingModel>();
+  const auto rolling = r.pod<std::uint8_t>();
+  if (rolling > 2) Reader::fail("rolling model " + std::to_string(rolling));
+  p.rolling = static_cast<RollingModel>(rolling);
   return p;
 }
 
@@ -161,11 +173,11 @@ std::vector<std::uint8_t> World::save() const {
     for (double v : {d.target, d.gain, d.max_speed}) w.pod(v);
   }
   w.pod<std::uint64_t>(n_dd_);
-  for (bool b : {prepared_, forces_valid_, need_rebuild_, rolling_on_}) w.pod(b);
-  for (double v : {dt_, dt_crit_, skin_, growth_, time_, energy_offset_, energy_floor_, energy_scale_max_}) w.pod(v);
+  for (bool b : {prepared_, forces_valid_, need_rebuild_, rolling_on_}) w.pod<std::uint8_t>(b);
+  for (double v : {dt_, dt_crit_, skin_, growth_, time_, energy_offset_, energy_floor_, energy_min_}) w.pod(v);
   w.pod(energy_);
   w.pod(counters_);
-  w.pod(status_.reason);
+  w.pod<std::uint8_t>(static_cast<std::uint8_t>(status_.reason));
   w.str(status_.message);
   return std::move(w.out);
 }
@@ -204,12 +216,14 @@ World World::load(std::span<const std::uint8_t> bytes) {
     w.servos_.push_back({b, d});
   }
   w.n_dd_ = r.pod<std::uint64_t>();
-  for (bool* b : {&w.prepared_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_}) *b = r.pod<bool>();
-  for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_, &w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_scale_max_})
+  for (bool* b : {&w.prepared_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_}) *b = r.flag();
+  for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_, &w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_min_})
     *v = r.pod<double>();
   w.energy_ = r.pod<Energy>();
   w.counters_ = r.pod<StepCounters>();
-  w.status_.reason = r.pod<StopReason>();
+  const auto reason = r.pod<std::uint8_t>();
+  if (reason > static_cast<std::uint8_t>(StopReason::energy_growth)) Reader::fail("stop reason " + std::to_string(reason));
+  w.status_.reason = static_cast<StopReason>(reason);
   w.status_.message = r.str();
   // Cross-checks that keep a damaged file from indexing out of bounds.
   const std::size_t nb = w.bx_.size(), ne = w.ex_x_.size(), nc = w.ct_a_.size();
@@ -222,6 +236,29 @@ World World::load(std::span<const std::uint8_t> bytes) {
   for (std::uint32_t b : w.ex_body_) ok = ok && b < nb;
   for (std::uint32_t b : w.cp_body_) ok = ok && b < nb;
   for (std::uint32_t ref : w.bref_) ok = ok && (ref >> 1) < nc;
+  const std::size_t ncap = w.cp_r_.size();
+  for (const auto* v : {&w.by_, &w.ba_, &w.bvx_, &w.bvy_, &w.bw_, &w.bfx_, &w.bfy_, &w.btq_, &w.bm_, &w.bi_, &w.binv_m_,
+                        &w.binv_i_})
+    ok = ok && v->size() == nb;
+  ok = ok && w.bfix_.size() == nb && (w.bex_.empty() || (w.bex_.size() == nb && w.bey_.size() == nb));
+  for (const auto* v : {&w.ex_lx_, &w.ex_ly_, &w.ex_xref_, &w.ex_yref_}) ok = ok && v->size() == ne;
+  ok = ok && w.ex_mat_.size() == ne && w.ex_body_.size() == ne;
+  for (const auto* v : {&w.cp_lax_, &w.cp_lay_, &w.cp_lbx_, &w.cp_lby_, &w.cp_ax_, &w.cp_ay_, &w.cp_bx_, &w.cp_by_})
+    ok = ok && v->size() == ncap;
+  ok = ok && w.cp_refx_.size() == 2 * ncap && w.cp_refy_.size() == 2 * ncap && w.cp_body_.size() == ncap &&
+       w.cp_mat_.size() == ncap;
+  ok = ok && w.ct_pair_.size() == nc && w.ct_sqrt_meff_.size() == nc && (w.ct_roll_.empty() || w.ct_roll_.size() == nc);
+  ok = ok && (!w.rolling_on_ || w.ct_roll_.size() == nc);
+  for (std::uint16_t p : w.ct_pair_) ok = ok && p < w.materials_.pairs().size();
+  for (std::uint16_t m : w.ex_mat_) ok = ok && m < nm;
+  for (std::uint16_t m : w.cp_mat_) ok = ok && m < nm;
+  for (std::size_t b = 0; ok && b < nb; ++b) ok = w.belem_[b] <= w.belem_[b + 1] && w.bcap_[b] <= w.bcap_[b + 1];
+  if (!w.bref_begin_.empty()) {
+    for (std::size_t b = 0; ok && b < nb; ++b) ok = w.bref_begin_[b] <= w.bref_begin_[b + 1];
+    ok = ok && w.bref_begin_.back() == w.bref_.size();
+  }
+  ok = ok && static_cast<std::uint8_t>(w.status_.reason) <= static_cast<std::uint8_t>(StopReason::energy_growth);
+  ok = ok && static_cast<int>(w.def_.mass_model) <= 1;
   if (!ok) Reader::fail("inconsistent array sizes or indices");
   if (r.at != bytes.size()) Reader::fail(std::to_string(bytes.size() - r.at) + " trailing bytes");
   return w;

@@ -54,8 +54,10 @@ void World::rebuild() {
   for (double r : ex_r_) rmax = std::max(rmax, r);
   grid_dims(std::max(2.0 * rmax + skin_, 1e-12));
   const auto cell_of = [&](double x, double y) {
-    const int cx = std::clamp(static_cast<int>((x - def_.xmin) / cell_h_), 0, nx_ - 1);
-    const int cy = std::clamp(static_cast<int>((y - def_.ymin) / cell_h_), 0, ny_ - 1);
+    // Clamped as doubles: a far-away (or non-finite) coordinate must not overflow the cast.
+    const double fx = std::clamp((x - def_.xmin) / cell_h_, 0.0, static_cast<double>(nx_ - 1));
+    const double fy = std::clamp((y - def_.ymin) / cell_h_, 0.0, static_cast<double>(ny_ - 1));
+    const int cx = std::isfinite(fx) ? static_cast<int>(fx) : 0, cy = std::isfinite(fy) ? static_cast<int>(fy) : 0;
     return static_cast<std::uint32_t>(cy * nx_ + cx);
   };
 
@@ -174,24 +176,9 @@ void World::rebuild() {
   }
   n_dd_ = n_dd;
 
-  // Per-contact constants: pair parameters and the effective mass for the dashpots
-  // (a body whose translation is prescribed counts as infinitely heavy).
   fit_keep(ct_pair_, n);
   fit_keep(ct_sqrt_meff_, n);
-  const auto inv_eff = [&](std::uint32_t b) {
-    return (bfix_[b] & (kFixVx | kFixVy)) == (kFixVx | kFixVy) ? 0.0 : binv_m_[b];
-  };
-  for_chunks(exec(), n, [&](std::size_t, std::size_t c0, std::size_t c1) {
-    for (std::size_t c = c0; c < c1; ++c) {
-      const std::uint32_t i = ct_a_[c];
-      const bool cap = c >= n_dd;
-      const std::uint32_t bi = ex_body_[i], bj = cap ? cp_body_[ct_b_[c]] : ex_body_[ct_b_[c]];
-      const int mj = cap ? cp_mat_[ct_b_[c]] : ex_mat_[ct_b_[c]];
-      ct_pair_[c] = static_cast<std::uint16_t>(materials_.pair_index(ex_mat_[i], mj));
-      const double inv = inv_eff(bi) + inv_eff(bj);
-      ct_sqrt_meff_[c] = inv > 0 ? std::sqrt(1.0 / inv) : 0.0;
-    }
-  });
+  refresh_effective_masses();
   fit(ct_out_, n, ContactOut{0, 0, 0, 0});
 
   // Gather lists: each body's contacts in contact order, so its force sum has a fixed order.
@@ -221,6 +208,26 @@ void World::rebuild() {
   need_rebuild_ = false;
   growth_ = 0;
   ++counters_.rebuilds;
+}
+
+void World::refresh_effective_masses() {
+  // Per-contact constants: pair parameters and the effective mass for the dashpots
+  // (a body whose translation is prescribed counts as infinitely heavy).
+  const std::size_t n = ct_a_.size(), n_dd = n_dd_;
+  const auto inv_eff = [&](std::uint32_t b) {
+    return (bfix_[b] & (kFixVx | kFixVy)) == (kFixVx | kFixVy) ? 0.0 : binv_m_[b];
+  };
+  for_chunks(exec(), n, [&](std::size_t, std::size_t c0, std::size_t c1) {
+    for (std::size_t c = c0; c < c1; ++c) {
+      const std::uint32_t i = ct_a_[c];
+      const bool cap = c >= n_dd;
+      const std::uint32_t bi = ex_body_[i], bj = cap ? cp_body_[ct_b_[c]] : ex_body_[ct_b_[c]];
+      const int mj = cap ? cp_mat_[ct_b_[c]] : ex_mat_[ct_b_[c]];
+      ct_pair_[c] = static_cast<std::uint16_t>(materials_.pair_index(ex_mat_[i], mj));
+      const double inv = inv_eff(bi) + inv_eff(bj);
+      ct_sqrt_meff_[c] = inv > 0 ? std::sqrt(1.0 / inv) : 0.0;
+    }
+  });
 }
 
 std::vector<std::pair<int, int>> World::neighbour_pairs() const {

@@ -53,7 +53,7 @@ inline void respond(const PairConsts& pc, double sqrt_meff, bool touching, doubl
       const double half_inv_kr = kr > 0 ? 0.5 / kr : 0.0;
       if (touching) {
         acc.elastic += rnext * rnext * half_inv_kr;
-        if (std::fabs(rnext) >= pc.p.rolling_friction * r_roll * fn && rnext != 0.0)
+        if (std::fabs(rnext) >= pc.p.rolling_friction * r_roll * fn)  // capped (or released at F_n = 0)
           acc.fric += -m * w_rel * dt - (rnext * rnext - rold * rold) * half_inv_kr;
       } else {
         acc.fric += rold * rold * half_inv_kr;
@@ -116,7 +116,14 @@ void World::compute_forces(bool update_history) {
         }
         out[c] = {0.0, 0.0, 0.0, 0.0};
         if constexpr (kRolling) {
-          if (croll[c] != 0.0 && dt > 0) croll[c] = 0.0;
+          const double rold = croll[c];
+          if (rold != 0.0) {
+            const PairParams& p = pcs[cpair[c]].p;
+            const double rr = ri * rj / rs;
+            const double kr = p.rolling_stiffness_coeff * p.kn * p.rolling_friction * p.rolling_friction * rr * rr;
+            if (p.rolling == RollingModel::elastic_plastic && kr > 0) a.fric += rold * rold * 0.5 / kr;
+            if (dt > 0) croll[c] = 0.0;
+          }
         }
         continue;
       }

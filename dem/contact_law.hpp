@@ -3,6 +3,7 @@
 // optional rolling resistance. The force kernels call these; tests drive them directly.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include "dem/material.hpp"
@@ -27,9 +28,11 @@ struct TangentialForce {
 };
 
 // Trial F_s = F_s,old - k_s v_s dt - c_s v_s; if |F_s| > mu F_n then F_s = mu F_n sign(F_s).
-// The history carries the spring part only, so the dashpot does not accumulate; while
-// sliding, the spring is held at the cap (the dashpot is then inactive, as in PFC's linear
-// model). v_s is the sliding speed of the first body relative to the second along t.
+// The history carries the spring part only, so the dashpot does not accumulate. While the
+// cap acts the spring is clamped to it with its own sign: a dashpot that pushes the total
+// over the cap must not flip the stored spring to the opposite limit (that would create
+// spring energy from nothing). v_s is the sliding speed of the first body relative to the
+// second along t.
 inline TangentialForce tangential_force(double ks, double cs, double mu, double fn, double spring_old,
                                         double vs, double dt) {
   const double spring = spring_old - ks * vs * dt;
@@ -37,7 +40,7 @@ inline TangentialForce tangential_force(double ks, double cs, double mu, double 
   const double cap = mu * fn;
   const bool sliding = std::fabs(trial) > cap;
   const double f = sliding ? std::copysign(cap, trial) : trial;
-  return {f, sliding ? f : spring, sliding};
+  return {f, sliding ? std::clamp(spring, -cap, cap) : spring, sliding};
 }
 
 struct RollingTorque {
@@ -95,6 +98,7 @@ inline double contact_time_unclipped(double zeta, double omega0) {
 //              atan(2 zeta sqrt(1-zeta^2) / (2 zeta^2 - 1))       for zeta > 1/sqrt(2),
 // and, since u'(t_c) = -v0 exp(-zeta omega0 t_c) there, e = exp(-zeta omega0 t_c).
 inline double contact_time_clipped(double zeta, double omega0) {
+  if (zeta >= 1.0) return 2.0 / omega0;  // critical damping: u = v0 t exp(-omega0 t), u'' = 0 at 2/omega0
   const double s = std::sqrt(1.0 - zeta * zeta);
   const double num = 2.0 * zeta * s;
   const double den = 1.0 - 2.0 * zeta * zeta;
@@ -104,7 +108,7 @@ inline double contact_time_clipped(double zeta, double omega0) {
   else phase = M_PI / 2;
   return phase / (omega0 * s);
 }
-inline double restitution_clipped(double zeta) { return std::exp(-zeta * contact_time_clipped(zeta, 1.0)); }
+inline double restitution_clipped(double zeta) { return std::exp(-std::min(zeta, 1.0) * contact_time_clipped(zeta, 1.0)); }
 
 }  // namespace closed_form
 }  // namespace dem

@@ -257,6 +257,7 @@ void World::scale_bodies(double f) {
     }
     for (std::uint32_t c = bcap_[b]; c < bcap_[b + 1]; ++c) {
       cp_lax_[c] *= f, cp_lay_[c] *= f, cp_lbx_[c] *= f, cp_lby_[c] *= f, cp_r_[c] *= f;
+      rmax = std::max(rmax, cp_r_[c] + std::max(std::hypot(cp_lax_[c], cp_lay_[c]), std::hypot(cp_lbx_[c], cp_lby_[c])));
     }
     bm_[b] *= fm;
     bi_[b] *= fi;
@@ -268,16 +269,17 @@ void World::scale_bodies(double f) {
   int bad_element = -1;
   update_positions(in_domain, bad_element, false);
   if (f > 1) growth_ += (1.0 - 1.0 / f) * rmax;  // the largest disk grew by this much
-  if (f < 1) prepared_ = false;                  // lighter bodies: the critical step shrinks
   if (prepared_) energy_offset_ += mechanical_energy_now() - before;
+  if (f < 1) prepared_ = false;  // lighter bodies: the critical step shrinks
+  refresh_effective_masses();
 }
 
 void World::set_energy_guard(bool on) {
   if (on && !def_.check_energy && prepared_) {
     // Start the balance afresh: whatever happened while it was off is not counted.
     energy_.dissipated_damping = energy_.dissipated_friction = energy_.work_input = 0;
-    energy_offset_ = energy_.mechanical();
-    energy_scale_max_ = 0;
+    energy_offset_ = mechanical_energy_now();
+    energy_min_ = 0;
   }
   def_.check_energy = on;
 }
@@ -288,32 +290,43 @@ void World::rebase_energy(double before) {
 
 void World::compute_dt() {
   // sqrt(m/k) per free translational axis and sqrt(I/(k_s L^2)) for free rotation, with k the
-  // stiffest contact the body's shapes can make and L its largest lever arm.
+  // stiffest contact the body's shapes can make and L its largest lever arm, times
+  // sqrt(1 + zeta^2) - zeta for the largest damping ratio zeta of those contacts: the dashpot
+  // sees the half-step velocity, and that explicit treatment narrows velocity Verlet's
+  // stability limit omega dt < 2 by this factor (0.52 at zeta = 0.7). Without it, dense
+  // packings at zeta_t = 0.7 chatter at safety 0.2.
   const int nm = materials_.size();
-  std::vector<double> kmax(static_cast<std::size_t>(nm), 0.0), ksmax(static_cast<std::size_t>(nm), 0.0);
+  std::vector<double> kmax(static_cast<std::size_t>(nm), 0.0), ksmax(static_cast<std::size_t>(nm), 0.0),
+      zmax(static_cast<std::size_t>(nm), 0.0);
   for (int a = 0; a < nm; ++a)
     for (int b = 0; b < nm; ++b) {
-      kmax[a] = std::max({kmax[a], materials_.pair(a, b).kn, materials_.pair(a, b).ks});
-      ksmax[a] = std::max(ksmax[a], materials_.pair(a, b).ks);
+      const PairParams& p = materials_.pair(a, b);
+      kmax[a] = std::max({kmax[a], p.kn, p.ks});
+      ksmax[a] = std::max(ksmax[a], p.ks);
+      zmax[a] = std::max({zmax[a], p.zeta_n, p.zeta_t});
     }
   double crit = std::numeric_limits<double>::infinity();
   for (std::size_t b = 0; b < bx_.size(); ++b) {
     const std::uint8_t f = bfix_[b];
     if ((f & kFixAll) == kFixAll) continue;
-    double k = 0, ks = 0, lever = 0;
+    double k = 0, ks = 0, lever = 0, zeta = 0;
     for (std::uint32_t e = belem_[b]; e < belem_[b + 1]; ++e) {
       k = std::max(k, kmax[ex_mat_[e]]);
       ks = std::max(ks, ksmax[ex_mat_[e]]);
+      zeta = std::max(zeta, zmax[ex_mat_[e]]);
       lever = std::max(lever, std::hypot(ex_lx_[e], ex_ly_[e]) + ex_r_[e]);
     }
     for (std::uint32_t c = bcap_[b]; c < bcap_[b + 1]; ++c) {
       k = std::max(k, kmax[cp_mat_[c]]);
       ks = std::max(ks, ksmax[cp_mat_[c]]);
+      zeta = std::max(zeta, zmax[cp_mat_[c]]);
       lever = std::max({lever, std::hypot(cp_lax_[c], cp_lay_[c]) + cp_r_[c], std::hypot(cp_lbx_[c], cp_lby_[c]) + cp_r_[c]});
     }
     if (k <= 0) continue;
-    if ((f & (kFixVx | kFixVy)) != (kFixVx | kFixVy)) crit = std::min(crit, std::sqrt(bm_[b] / k));
-    if ((f & kFixOmega) == 0 && ks > 0 && lever > 0) crit = std::min(crit, std::sqrt(bi_[b] / (ks * lever * lever)));
+    const double damped = std::sqrt(1.0 + zeta * zeta) - zeta;
+    if ((f & (kFixVx | kFixVy)) != (kFixVx | kFixVy)) crit = std::min(crit, damped * std::sqrt(bm_[b] / k));
+    if ((f & kFixOmega) == 0 && ks > 0 && lever > 0)
+      crit = std::min(crit, damped * std::sqrt(bi_[b] / (ks * lever * lever)));
   }
   dt_crit_ = crit;
   if (def_.dt > 0) {
@@ -445,19 +458,19 @@ Status World::step() {
                                          " of the smaller radius (limit " + fmt(def_.max_overlap_ratio) + ") at t = " +
                                          fmt(time_) + " s: the contacts are too soft or the impact too fast");
   if (def_.check_energy) {
-    // Contacts only dissipate, so without external work the mechanical energy cannot grow.
-    // The guard leaves dissipation out: its estimate is first order in dt, the growth of an
-    // unstable step is exponential.
-    const double excess = energy_.mechanical() - energy_offset_ - energy_.work_input;
-    const double in_play = energy_.kinetic_translational + energy_.kinetic_rotational + energy_.elastic +
-                           energy_.dissipated_damping + energy_.dissipated_friction + std::fabs(energy_.work_input);
-    energy_scale_max_ = std::max(energy_scale_max_, in_play);
-    const double scale = std::max(energy_scale_max_, energy_floor_);
-    if (excess > def_.energy_tolerance * scale)
+    // Contacts only dissipate, so the mechanical energy less the work put in can only fall.
+    // The guard compares it with the lowest value it has had: an unstable step makes it
+    // climb again, by the order of the kinetic and elastic energy it creates. (Dissipation
+    // is left out: its estimate is first order in dt, and it grows along with a blow-up.)
+    const double q = energy_.mechanical() - energy_.work_input - energy_offset_;
+    energy_min_ = std::min(energy_min_, q);
+    const double scale = energy_.kinetic_translational + energy_.kinetic_rotational + energy_.elastic + energy_floor_;
+    if (q - energy_min_ > def_.energy_tolerance * scale)
       return trip(StopReason::energy_growth,
-                  "energy grew by " + fmt(excess) + " J/m without external work (" + fmt(excess / scale) +
-                      " of the energy in play, limit " + fmt(def_.energy_tolerance) + ") at t = " + fmt(time_) +
-                      " s: the time step " + fmt(dt_) + " s is unstable");
+                  "energy grew by " + fmt(q - energy_min_) + " J/m without external work (" +
+                      fmt((q - energy_min_) / scale) + " of the kinetic and elastic energy, limit " +
+                      fmt(def_.energy_tolerance) + ") at t = " + fmt(time_) + " s: the time step " + fmt(dt_) +
+                      " s is unstable");
   }
   return status_;
 }
@@ -505,8 +518,10 @@ void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
       const double gm = (f & kNoGravity) ? 0.0 : B.m[b];
       const double fx = B.fx[b] + gm * gx + (B.ex ? B.ex[b] : 0.0);
       const double fy = B.fy[b] + gm * gy + (B.ey ? B.ey[b] : 0.0);
-      if (f & kFixVx) work -= h * fx * B.vx[b]; else B.vx[b] += h * fx * B.inv_m[b];
-      if (f & kFixVy) work -= h * fy * B.vy[b]; else B.vy[b] += h * fy * B.inv_m[b];
+      // A prescribed axis takes in the work of the contact forces on it (gravity and body
+      // forces on that axis act on nothing that moves freely).
+      if (f & kFixVx) work -= h * B.fx[b] * B.vx[b]; else B.vx[b] += h * fx * B.inv_m[b];
+      if (f & kFixVy) work -= h * B.fy[b] * B.vy[b]; else B.vy[b] += h * fy * B.inv_m[b];
       if (f & kFixOmega) work -= h * B.tq[b] * B.w[b]; else B.w[b] += h * B.tq[b] * B.inv_i[b];
       B.x[b] += dt * B.vx[b];
       B.y[b] += dt * B.vy[b];
@@ -594,14 +609,14 @@ void World::kick_second_half(std::size_t chunk, std::size_t b0, std::size_t b1) 
     const double bodyx = gm * gx + (B.ex ? B.ex[b] : 0.0), bodyy = gm * gy + (B.ey ? B.ey[b] : 0.0);  // constant forces
     const double fx = B.fx[b] + bodyx, fy = B.fy[b] + bodyy;
     if (f & kFixVx) {
-      work -= h * fx * B.vx[b];
+      work -= h * B.fx[b] * B.vx[b];
     } else {
       B.vx[b] += h * fx * B.inv_m[b];
       ke_t += 0.5 * B.m[b] * B.vx[b] * B.vx[b];
       pe -= bodyx * B.x[b];
     }
     if (f & kFixVy) {
-      work -= h * fy * B.vy[b];
+      work -= h * B.fy[b] * B.vy[b];
     } else {
       B.vy[b] += h * fy * B.inv_m[b];
       ke_t += 0.5 * B.m[b] * B.vy[b] * B.vy[b];

@@ -199,6 +199,7 @@ class World {
   Status trip(StopReason r, std::string msg);
   void grid_dims(double h);
   void shrink_storage();
+  void refresh_effective_masses();
 
   WorldDef def_;
   MaterialTable materials_;
@@ -274,7 +275,7 @@ class World {
   Energy energy_;
   double energy_offset_ = 0;  // mechanical energy at the start, adjusted on control changes
   double energy_floor_ = 0;
-  double energy_scale_max_ = 0;
+  double energy_min_ = 0;  // lowest mechanical energy less work in, relative to the offset (J/m)
   StepCounters counters_;
   Status status_;
 };

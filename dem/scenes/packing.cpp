@@ -29,9 +29,12 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   double area = 0;
   for (double& r : radii) r = rng.uniform(spec.rmin, spec.rmax), area += M_PI * r * r;
   std::sort(radii.rbegin(), radii.rend());
-  const double height = std::sqrt(area / spec.packing / spec.aspect), width = spec.aspect * height;
+  // Clumps fill about 70 % of their envelope and interlock: their envelopes grow to a lower
+  // fraction, or the lobes are driven deep into each other.
+  const double target = spec.clumps ? std::min(spec.packing, 0.75) : spec.packing;
+  const double height = std::sqrt(area / target / spec.aspect), width = spec.aspect * height;
   // Random sequential placement at a reduced size that leaves room (area fraction 0.45).
-  const double f0 = std::sqrt(0.45 / spec.packing);
+  const double f0 = std::sqrt(0.45 / target);
   const double cell = 2 * spec.rmax * f0;
   const int ncx = static_cast<int>(width / cell) + 1, ncy = static_cast<int>(height / cell) + 1;
   std::vector<std::vector<int>> grid(static_cast<std::size_t>(ncx * ncy));
@@ -81,9 +84,22 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
     return m;
   };
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return morton(a) < morton(b); });
+  int placed = 0;
   for (std::size_t k : order) {
     BodyDef d;
-    d.disks.push_back({xs[k], ys[k], radii[k] * f0, 0});
+    const double r = radii[k] * f0;
+    if (spec.clumps) {
+      // A centre disk and two lobes 120 degrees apart inside the envelope (PAPER.md §2.1
+      // step 4 applied before the growth, so the clumps pack as clumps).
+      const double a = rng.uniform(0, 2 * M_PI);
+      d.disks.push_back({xs[k], ys[k], 0.7 * r, 0});
+      for (double t : {a, a + 2 * M_PI / 3})
+        d.disks.push_back({xs[k] + 0.5 * r * std::cos(t), ys[k] + 0.5 * r * std::sin(t), 0.45 * r, 0});
+      while (placed + static_cast<int>(d.disks.size()) > spec.elements) d.disks.pop_back();
+    } else {
+      d.disks.push_back({xs[k], ys[k], r, 0});
+    }
+    placed += static_cast<int>(d.disks.size());
     w.add_body(d);
   }
   const double step_factor = std::pow(1.0 / f0, 1.0 / spec.growth_steps);
@@ -98,30 +114,7 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   w.set_velocity(lid, 0, 0, 0);
   w.set_energy_guard(true);
   if (!w.run(spec.settle_steps).ok()) throw std::runtime_error("dense bed: settling stopped: " + w.status().message);
-  if (!spec.clumps) return w;
-  // Each envelope becomes a 3-disk clump in its place (PAPER.md §2.1 step 4): a centre disk
-  // and two lobes 120 degrees apart, all inside the envelope; then the bed settles again.
-  World c(def, mats);
-  c.set_executor(ex);
-  c.add_wall(0, 0, width, 0, 1);
-  c.add_wall(0, 0, 0, 1.5 * height, 1);
-  c.add_wall(width, 0, width, 1.5 * height, 1);
-  c.add_wall(0, w.body_y()[lid], width, w.body_y()[lid], 1);
-  int placed = 0;
-  for (int k = 0; k < w.element_count(); ++k) {
-    const int b = static_cast<int>(w.element_body()[k]);
-    const double x = w.body_x()[b], y = w.body_y()[b], r = w.element_r()[k];
-    BodyDef d;
-    const double a = rng.uniform(0, 2 * M_PI);
-    d.disks.push_back({x, y, 0.7 * r, 0});
-    for (double t : {a, a + 2 * M_PI / 3})
-      d.disks.push_back({x + 0.5 * r * std::cos(t), y + 0.5 * r * std::sin(t), 0.45 * r, 0});
-    while (placed + static_cast<int>(d.disks.size()) > spec.elements) d.disks.pop_back();
-    placed += static_cast<int>(d.disks.size());
-    c.add_body(d);  // at rest
-  }
-  if (!c.run(spec.settle_steps).ok()) throw std::runtime_error("dense bed: clump settling stopped: " + c.status().message);
-  return c;
+  return w;
 }
 
 }  // namespace dem::scenes

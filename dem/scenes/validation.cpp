@@ -163,8 +163,8 @@ MomentumResult isolated_cluster(int n, std::int64_t steps, std::uint64_t seed) {
     d.disks.push_back({x, y, r, 0});
     if (k % 3 == 0) d.disks.push_back({x + 0.5 * r, y + 0.3 * r, 0.6 * r, 0});  // some clumps
     // Converge on the centre with a random swirl so that contacts slide and roll.
-    d.vx = -x * 20 + rng.uniform(-0.05, 0.05);
-    d.vy = -y * 20 + rng.uniform(-0.05, 0.05);
+    d.vx = -x * 40 + rng.uniform(-0.05, 0.05);
+    d.vy = -y * 40 + rng.uniform(-0.05, 0.05);
     d.omega = rng.uniform(-50, 50);
     w.add_body(d);
   }

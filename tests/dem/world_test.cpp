@@ -114,8 +114,9 @@ TEST(World, StepAboveTheCriticalOneIsRefusedWithBothNumbers) {
     EXPECT_NE(std::string(e.what()).find("critical step"), std::string::npos) << e.what();
   }
   // The 0.25 mm disk (m = 2770 pi r^2 = 5.439e-4 kg/m): its spin against the tangential
-  // spring, sqrt(I / (ks r^2)) = sqrt(m / (2 ks)), is faster than sqrt(m / kn).
-  const double crit = std::sqrt(2770 * M_PI * 0.25e-3 * 0.25e-3 / (2 * 5e7));
+  // spring, sqrt(I / (ks r^2)) = sqrt(m / (2 ks)), is faster than sqrt(m / kn); the lagged
+  // dashpot at zeta = 0.7 narrows it by sqrt(1 + 0.49) - 0.7.
+  const double crit = (std::sqrt(1.49) - 0.7) * std::sqrt(2770 * M_PI * 0.25e-3 * 0.25e-3 / (2 * 5e7));
   def.dt_safety = 0.2;
   def.dt = 1.5 * crit;
   World explicit_dt = one_disk_on_floor(def);
@@ -124,10 +125,10 @@ TEST(World, StepAboveTheCriticalOneIsRefusedWithBothNumbers) {
 }
 
 TEST(World, ForcedUnstableStepIsStoppedByTheEnergyGuard) {
-  // Undamped contacts in a small heap: at 2.5x the critical step leapfrog is unstable for the
-  // stiffest mode, and the energy guard must stop the run with a reason, not a NaN.
+  // A small heap with the Table 2 dashpots (zeta 0.7) at 2.5 sqrt(m/k), about 7 times the
+  // critical step: velocity Verlet is unstable for the stiffest mode, and the energy guard
+  // must stop the run with a reason, not a NaN, even though the dashpots dissipate.
   MaterialDef g = scenes::table2_material();
-  g.damping_ratio = g.damping_ratio_t = 0;
   MaterialTable m;
   m.add(g);
   g.boundary = true;
@@ -215,6 +216,56 @@ TEST(World, EnergyBalanceClosesToFirstOrderInTheStep) {
   EXPECT_LT(std::fabs(coarse), 0.1);
   EXPECT_GT(std::fabs(fine / coarse), 0.3);
   EXPECT_LT(std::fabs(fine / coarse), 0.7);
+}
+
+// A hexagonal lattice of 400 equal disks pressed together by 2 um inside four walls: every
+// disk has six contacts, the stiffest case for the lagged dashpot. At the default safety it
+// must come to rest, not chatter.
+TEST(World, ConfinedLatticeComesToRestAtTheDefaultStep) {
+  World w(WorldDef{.xmin = -0.01, .ymin = -0.01, .xmax = 0.03, .ymax = 0.03, .gy = 0}, grain_and_wall(0.3));
+  const double r = 0.5e-3, pitch = 2 * r - 2e-6;
+  const int n = 20;
+  for (int row = 0; row < n; ++row)
+    for (int k = 0; k < n; ++k) {
+      BodyDef d;
+      d.disks.push_back({r + k * pitch + (row % 2) * 0.5 * pitch, r + row * pitch * std::sqrt(3.0) / 2, r, 0});
+      w.add_body(d);
+    }
+  const double top = r + (n - 1) * pitch * std::sqrt(3.0) / 2 + r - 2e-6, right = r + (n - 0.5) * pitch + r - 2e-6;
+  w.add_wall(2e-6, 0, 2e-6, top, 1);
+  w.add_wall(right, 0, right, top, 1);
+  w.add_wall(0, 2e-6, right, 2e-6, 1);
+  w.add_wall(0, top, right, top, 1);
+  ASSERT_TRUE(w.run(30000).ok()) << w.status().message;
+  const double ke = w.energy().kinetic_translational + w.energy().kinetic_rotational;
+  EXPECT_LT(ke, 1e-9 * w.energy().elastic) << "kinetic " << ke << " elastic " << w.energy().elastic;
+  EXPECT_GE(w.energy().dissipated_friction, -1e-12);
+}
+
+TEST(World, GravityOnAPrescribedAxisDoesNoWork) {
+  World w(WorldDef{}, grain_and_wall());
+  BodyDef d;
+  d.disks.push_back({0, 0.5, 0.01, 0});
+  d.fix = kFixVy;
+  d.vy = -0.1;
+  w.add_body(d);
+  ASSERT_TRUE(w.run(2000).ok()) << w.status().message;
+  EXPECT_EQ(w.energy().work_input, 0.0);
+  EXPECT_NEAR(w.body_vy()[0], -0.1, 0);
+}
+
+TEST(World, ScalingBodiesKeepsTheEnergyBalance) {
+  World w(WorldDef{.gy = 0}, grain_and_wall());
+  BodyDef d;
+  d.disks.push_back({0, 0, 1e-3, 0});
+  d.vx = 0.1;
+  w.add_body(d);
+  ASSERT_TRUE(w.run(10).ok());
+  for (double f : {0.9, 1.2}) {
+    w.scale_bodies(f);
+    ASSERT_TRUE(w.run(10).ok());
+    EXPECT_NEAR(w.energy_residual(), 0.0, 1e-15);
+  }
 }
 
 TEST(World, ClumpMassComesFromTheUnion) {
