@@ -31,7 +31,7 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   std::sort(radii.rbegin(), radii.rend());
   // Clumps fill about 70 % of their envelope and interlock: their envelopes grow to a lower
   // fraction, or the lobes are driven deep into each other.
-  const double target = spec.clumps ? std::min(spec.packing, 0.75) : spec.packing;
+  const double target = spec.clumps ? std::min(spec.packing, 0.7) : spec.packing;
   const double height = std::sqrt(area / target / spec.aspect), width = spec.aspect * height;
   // Random sequential placement at a reduced size that leaves room (area fraction 0.45).
   const double f0 = std::sqrt(0.45 / target);
@@ -104,8 +104,12 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   }
   const double step_factor = std::pow(1.0 / f0, 1.0 / spec.growth_steps);
   w.set_energy_guard(false);  // growth is not work: it would read as energy from nowhere
-  for (int s = 0; s < spec.growth_steps; ++s) {
-    w.scale_bodies(step_factor);
+  // Disks grow to the target fraction. Clumps keep growing (past the target if need be,
+  // the box pushing back) until they jam: three contacts per grain, the isostatic count.
+  const double grains_n = static_cast<double>(radii.size());
+  for (int s = 0; s < (spec.clumps ? 3 : 1) * spec.growth_steps; ++s) {
+    const bool jammed = spec.clumps && 2.0 * static_cast<double>(w.counters().touching) / grains_n >= 3.0;
+    if ((s < spec.growth_steps || spec.clumps) && !jammed) w.scale_bodies(step_factor);
     if (!w.step().ok()) throw std::runtime_error("dense bed: growth stopped: " + w.status().message);
   }
   // Lift the lid clear of the grains, then let the bed settle under gravity alone.
