@@ -3,19 +3,16 @@
 #include <algorithm>
 #include <cmath>
 
+#include "dem/geometry.hpp"
 #include "dem/world.hpp"
 
 namespace dem {
 namespace {
 
-// Squared distance from p to the segment ab, and the parameter of the closest point.
+// Squared distance from p to the segment ab.
 inline double segment_dist2(double px, double py, double ax, double ay, double bx, double by) {
-  const double ux = bx - ax, uy = by - ay;
-  const double len2 = ux * ux + uy * uy;
-  double t = len2 > 0 ? ((px - ax) * ux + (py - ay) * uy) / len2 : 0.0;
-  t = std::clamp(t, 0.0, 1.0);
-  const double dx = ax + t * ux - px, dy = ay + t * uy - py;
-  return dx * dx + dy * dy;
+  const Point q = closest_on_segment(px, py, ax, ay, bx, by);
+  return (q.x - px) * (q.x - px) + (q.y - py) * (q.y - py);
 }
 
 // Resizes a contact array, reserving an eighth more when it must grow: the list breathes

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "dem/contact_law.hpp"
+#include "dem/geometry.hpp"
 #include "dem/world.hpp"
 
 namespace dem {
@@ -153,10 +154,8 @@ void World::compute_forces(bool update_history) {
       const std::size_t c = n_dd_ + q;
       const std::uint32_t i = ct_a_[c], k = ct_b_[c];
       // Closest point of the capsule's core segment to the disk centre.
-      const double ux = cp_bx_[k] - cp_ax_[k], uy = cp_by_[k] - cp_ay_[k];
-      const double len2 = ux * ux + uy * uy;
-      const double s = len2 > 0 ? std::clamp(((ex_x_[i] - cp_ax_[k]) * ux + (ex_y_[i] - cp_ay_[k]) * uy) / len2, 0.0, 1.0) : 0.0;
-      const double dx = cp_ax_[k] + s * ux - ex_x_[i], dy = cp_ay_[k] + s * uy - ex_y_[i];
+      const Point near = closest_on_segment(ex_x_[i], ex_y_[i], cp_ax_[k], cp_ay_[k], cp_bx_[k], cp_by_[k]);
+      const double dx = near.x - ex_x_[i], dy = near.y - ex_y_[i];
       const double d2 = dx * dx + dy * dy, rs = ex_r_[i] + cp_r_[k];
       const bool touching = d2 < rs * rs;
       const double d = std::sqrt(d2);
@@ -252,9 +251,8 @@ std::vector<World::ContactView> World::touching_contacts() const {
     if (c < n_dd_) {
       qx = ex_x_[k], qy = ex_y_[k], rb = ex_r_[k];
     } else {
-      const double ux = cp_bx_[k] - cp_ax_[k], uy = cp_by_[k] - cp_ay_[k], len2 = ux * ux + uy * uy;
-      const double s = len2 > 0 ? std::clamp(((ex_x_[i] - cp_ax_[k]) * ux + (ex_y_[i] - cp_ay_[k]) * uy) / len2, 0.0, 1.0) : 0.0;
-      qx = cp_ax_[k] + s * ux, qy = cp_ay_[k] + s * uy, rb = cp_r_[k];
+      const Point q = closest_on_segment(ex_x_[i], ex_y_[i], cp_ax_[k], cp_ay_[k], cp_bx_[k], cp_by_[k]);
+      qx = q.x, qy = q.y, rb = cp_r_[k];
     }
     const double dx = qx - ex_x_[i], dy = qy - ex_y_[i], d = std::hypot(dx, dy);
     const double u = ex_r_[i] + rb - d, arm = ex_r_[i] - 0.5 * u;

@@ -289,6 +289,11 @@ void World::rebase_energy(double before) {
 }
 
 void World::compute_dt() {
+  dt_crit_ = critical_step();
+  dt_ = chosen_step(dt_crit_);
+}
+
+double World::critical_step() const {
   // sqrt(m/k) per free translational axis and sqrt(I/(k_s L^2)) for free rotation, with k the
   // stiffest contact the body's shapes can make and L its largest lever arm, times
   // sqrt(1 + zeta^2) - zeta for the largest damping ratio zeta of those contacts: the dashpot
@@ -328,35 +333,26 @@ void World::compute_dt() {
     if ((f & kFixOmega) == 0 && ks > 0 && lever > 0)
       crit = std::min(crit, damped * std::sqrt(bi_[b] / (ks * lever * lever)));
   }
-  dt_crit_ = crit;
+  return crit;
+}
+
+double World::chosen_step(double crit) const {
   if (def_.dt > 0) {
     if (def_.dt > crit && !def_.allow_unstable_dt)
       bad("time step " + fmt(def_.dt) + " s is above the critical step " + fmt(crit) + " s (" +
           fmt(def_.dt / crit) + " x); use at most " + fmt(crit) + " s, or dt_safety <= 1");
-    dt_ = def_.dt;
-  } else {
-    if (def_.dt_safety > 1.0 && !def_.allow_unstable_dt)
-      bad("dt_safety = " + fmt(def_.dt_safety) + " asks for a step above the critical step " + fmt(crit) +
-          " s; allowed: 0 < dt_safety <= 1 (default 0.2)");
-    if (!std::isfinite(crit)) bad("no free body with contacts: set dt explicitly");
-    dt_ = def_.dt_safety * crit;
+    return def_.dt;
   }
+  if (def_.dt_safety > 1.0 && !def_.allow_unstable_dt)
+    bad("dt_safety = " + fmt(def_.dt_safety) + " asks for a step above the critical step " + fmt(crit) +
+        " s; allowed: 0 < dt_safety <= 1 (default 0.2)");
+  if (!std::isfinite(crit)) bad("no free body with contacts: set dt explicitly");
+  return def_.dt_safety * crit;
 }
 
-double World::critical_dt() const {
-  if (prepared_) return dt_crit_;
-  World copy = *this;
-  copy.def_.allow_unstable_dt = true;
-  copy.compute_dt();
-  return copy.dt_crit_;
-}
+double World::critical_dt() const { return prepared_ ? dt_crit_ : critical_step(); }
 
-double World::dt() const {
-  if (prepared_) return dt_;
-  World copy = *this;
-  copy.compute_dt();
-  return copy.dt_;
-}
+double World::dt() const { return prepared_ ? dt_ : chosen_step(critical_step()); }
 
 double World::mechanical_energy_now() const {
   double ke = 0, pe = 0;

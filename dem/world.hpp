@@ -186,6 +186,8 @@ class World {
  private:
   World() = default;
   void compute_dt();
+  double critical_step() const;
+  double chosen_step(double crit) const;
   void integrate_first_half(double& fixed_work, bool& finite);
   void place_elements(std::size_t chunk, std::size_t b0, std::size_t b1);
   double update_positions(bool& in_domain, int& bad_element, bool bodies_placed);

@@ -107,9 +107,10 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   // Disks grow to the target fraction. Clumps keep growing (past the target if need be,
   // the box pushing back) until they jam: three contacts per grain, the isostatic count.
   const double grains_n = static_cast<double>(radii.size());
-  for (int s = 0; s < (spec.clumps ? 3 : 1) * spec.growth_steps; ++s) {
+  const int steps = spec.clumps ? 3 * spec.growth_steps : spec.growth_steps;
+  for (int s = 0; s < steps; ++s) {
     const bool jammed = spec.clumps && 2.0 * static_cast<double>(w.counters().touching) / grains_n >= 3.0;
-    if ((s < spec.growth_steps || spec.clumps) && !jammed) w.scale_bodies(step_factor);
+    if (!jammed) w.scale_bodies(step_factor);
     if (!w.step().ok()) throw std::runtime_error("dense bed: growth stopped: " + w.status().message);
   }
   // Lift the lid clear of the grains, then let the bed settle under gravity alone.
