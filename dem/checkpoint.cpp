@@ -6,6 +6,7 @@
 #include <string>
 #include <type_traits>
 
+#include "dem/bytes.hpp"
 #include "dem/hash.hpp"
 #include "dem/world.hpp"
 
@@ -15,69 +16,7 @@ namespace {
 constexpr char kMagic[8] = {'R', 'G', 'L', 'T', 'H', 'C', 'K', 'P'};
 constexpr std::uint32_t kFormat = 1;
 
-class Writer {
- public:
-  template <class T>
-  void pod(const T& v) {
-    static_assert(std::is_trivially_copyable_v<T>);
-    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
-    out.insert(out.end(), p, p + sizeof(T));
-  }
-  template <class T>
-  void vec(const std::vector<T>& v) {
-    pod<std::uint64_t>(v.size());
-    const auto* p = reinterpret_cast<const std::uint8_t*>(v.data());
-    out.insert(out.end(), p, p + v.size() * sizeof(T));
-  }
-  void str(const std::string& s) {
-    pod<std::uint64_t>(s.size());
-    out.insert(out.end(), s.begin(), s.end());
-  }
-  std::vector<std::uint8_t> out;
-};
-
-class Reader {
- public:
-  explicit Reader(std::span<const std::uint8_t> b) : bytes(b) {}
-  template <class T>
-  T pod() {
-    T v;
-    need(sizeof(T));
-    std::memcpy(&v, bytes.data() + at, sizeof(T));
-    at += sizeof(T);
-    return v;
-  }
-  template <class T>
-  void vec(std::vector<T>& v) {
-    const auto n = pod<std::uint64_t>();
-    if (n > bytes.size() / sizeof(T)) fail("array length " + std::to_string(n));
-    need(n * sizeof(T));
-    v.resize(n);
-    if (n) std::memcpy(v.data(), bytes.data() + at, n * sizeof(T));
-    at += n * sizeof(T);
-  }
-  // A bool stored as one byte; anything but 0 or 1 means a damaged file.
-  bool flag() {
-    const auto v = pod<std::uint8_t>();
-    if (v > 1) fail("flag byte " + std::to_string(v));
-    return v == 1;
-  }
-  std::string str() {
-    const auto n = pod<std::uint64_t>();
-    need(n);
-    std::string s(reinterpret_cast<const char*>(bytes.data() + at), n);
-    at += n;
-    return s;
-  }
-  void need(std::size_t n) const {
-    if (at + n > bytes.size()) fail("truncated at byte " + std::to_string(at));
-  }
-  [[noreturn]] static void fail(const std::string& why) { throw std::runtime_error("checkpoint is corrupt: " + why); }
-  std::span<const std::uint8_t> bytes;
-  std::size_t at = 0;
-};
-
-void put_material(Writer& w, const MaterialDef& m) {
+void put_material(ByteWriter& w, const MaterialDef& m) {
   w.str(m.name);
   for (double v : {m.density, m.kn, m.ks, m.friction, m.damping_ratio, m.damping_ratio_t, m.rolling_friction,
                    m.rolling_stiffness_coeff})
@@ -86,14 +25,14 @@ void put_material(Writer& w, const MaterialDef& m) {
   w.pod<std::uint8_t>(m.boundary);
 }
 
-MaterialDef get_material(Reader& r) {
+MaterialDef get_material(ByteReader& r) {
   MaterialDef m;
   m.name = r.str();
   for (double* v : {&m.density, &m.kn, &m.ks, &m.friction, &m.damping_ratio, &m.damping_ratio_t, &m.rolling_friction,
                     &m.rolling_stiffness_coeff})
     *v = r.pod<double>();
   const auto rolling = r.pod<std::uint8_t>();
-  if (rolling > 2) Reader::fail("rolling model " + std::to_string(rolling));
+  if (rolling > 2) ByteReader::fail("rolling model " + std::to_string(rolling));
   m.rolling = static_cast<RollingModel>(rolling);
   m.boundary = r.flag();
   return m;
@@ -101,7 +40,7 @@ MaterialDef get_material(Reader& r) {
 
 // Structs with padding are written field by field, so that no uninitialised byte reaches
 // the file (or the state hash).
-void put_def(Writer& w, const WorldDef& d) {
+void put_def(ByteWriter& w, const WorldDef& d) {
   for (double v : {d.xmin, d.ymin, d.xmax, d.ymax, d.gx, d.gy, d.dt_safety, d.dt, d.skin, d.max_overlap_ratio,
                    d.energy_tolerance})
     w.pod(v);
@@ -110,30 +49,30 @@ void put_def(Writer& w, const WorldDef& d) {
   w.pod<std::uint8_t>(d.allow_unstable_dt);
 }
 
-WorldDef get_def(Reader& r) {
+WorldDef get_def(ByteReader& r) {
   WorldDef d;
   for (double* v : {&d.xmin, &d.ymin, &d.xmax, &d.ymax, &d.gx, &d.gy, &d.dt_safety, &d.dt, &d.skin,
                     &d.max_overlap_ratio, &d.energy_tolerance})
     *v = r.pod<double>();
   const auto model = r.pod<std::uint8_t>();
-  if (model > 1) Reader::fail("mass model " + std::to_string(model));
+  if (model > 1) ByteReader::fail("mass model " + std::to_string(model));
   d.mass_model = model == 0 ? MassModel::disk : MassModel::sphere;
   d.check_energy = r.flag();
   d.allow_unstable_dt = r.flag();
   return d;
 }
 
-void put_pair(Writer& w, const PairParams& p) {
+void put_pair(ByteWriter& w, const PairParams& p) {
   for (double v : {p.kn, p.ks, p.friction, p.zeta_n, p.zeta_t, p.rolling_friction, p.rolling_stiffness_coeff}) w.pod(v);
   w.pod<std::uint8_t>(static_cast<std::uint8_t>(p.rolling));
 }
 
-PairParams get_pair(Reader& r) {
+PairParams get_pair(ByteReader& r) {
   PairParams p;
   for (double* v : {&p.kn, &p.ks, &p.friction, &p.zeta_n, &p.zeta_t, &p.rolling_friction, &p.rolling_stiffness_coeff})
     *v = r.pod<double>();
   const auto rolling = r.pod<std::uint8_t>();
-  if (rolling > 2) Reader::fail("rolling model " + std::to_string(rolling));
+  if (rolling > 2) ByteReader::fail("rolling model " + std::to_string(rolling));
   p.rolling = static_cast<RollingModel>(rolling);
   return p;
 }
@@ -150,7 +89,7 @@ PairParams get_pair(Reader& r) {
   X(bref_begin_) X(bref_)
 
 std::vector<std::uint8_t> World::save() const {
-  Writer w;
+  ByteWriter w;
   w.out.insert(w.out.end(), kMagic, kMagic + 8);
   w.pod(kFormat);
   w.pod(kPhysicsVersion);
@@ -183,21 +122,21 @@ std::vector<std::uint8_t> World::save() const {
 }
 
 World World::load(std::span<const std::uint8_t> bytes) {
-  Reader r(bytes);
+  ByteReader r(bytes);
   r.need(8);
-  if (std::memcmp(bytes.data(), kMagic, 8) != 0) Reader::fail("not a regolith world checkpoint (bad magic)");
+  if (std::memcmp(bytes.data(), kMagic, 8) != 0) ByteReader::fail("not a regolith world checkpoint (bad magic)");
   r.at = 8;
   if (const auto f = r.pod<std::uint32_t>(); f != kFormat)
-    Reader::fail("format " + std::to_string(f) + ", this build reads " + std::to_string(kFormat));
+    ByteReader::fail("format " + std::to_string(f) + ", this build reads " + std::to_string(kFormat));
   if (const auto v = r.pod<int>(); v != kPhysicsVersion)
-    Reader::fail("written by physics version " + std::to_string(v) + ", this engine is " + std::to_string(kPhysicsVersion));
+    ByteReader::fail("written by physics version " + std::to_string(v) + ", this engine is " + std::to_string(kPhysicsVersion));
   World w;
   w.def_ = get_def(r);
   const auto nm = r.pod<std::uint64_t>();
-  if (nm > 65535) Reader::fail("material count " + std::to_string(nm));
+  if (nm > 65535) ByteReader::fail("material count " + std::to_string(nm));
   for (std::uint64_t k = 0; k < nm; ++k) w.materials_.add(get_material(r));
   const auto no = r.pod<std::uint64_t>();
-  if (no > nm * nm) Reader::fail("pair override count " + std::to_string(no));
+  if (no > nm * nm) ByteReader::fail("pair override count " + std::to_string(no));
   for (std::uint64_t k = 0; k < no; ++k) {
     const int a = r.pod<int>(), b = r.pod<int>();
     w.materials_.set_pair(a, b, get_pair(r));
@@ -206,13 +145,13 @@ World World::load(std::span<const std::uint8_t> bytes) {
   REGOLITH_WORLD_STATE(X)
 #undef X
   const auto ns = r.pod<std::uint64_t>();
-  if (ns > w.bx_.size()) Reader::fail("servo count " + std::to_string(ns));
+  if (ns > w.bx_.size()) ByteReader::fail("servo count " + std::to_string(ns));
   for (std::uint64_t k = 0; k < ns; ++k) {
     const auto b = r.pod<std::uint32_t>();
     ServoDef d;
     d.axis = r.pod<std::int32_t>();
     for (double* v : {&d.target, &d.gain, &d.max_speed}) *v = r.pod<double>();
-    if (b >= w.bx_.size() || (d.axis != 0 && d.axis != 1)) Reader::fail("servo on body " + std::to_string(b));
+    if (b >= w.bx_.size() || (d.axis != 0 && d.axis != 1)) ByteReader::fail("servo on body " + std::to_string(b));
     w.servos_.push_back({b, d});
   }
   w.n_dd_ = r.pod<std::uint64_t>();
@@ -222,7 +161,7 @@ World World::load(std::span<const std::uint8_t> bytes) {
   w.energy_ = r.pod<Energy>();
   w.counters_ = r.pod<StepCounters>();
   const auto reason = r.pod<std::uint8_t>();
-  if (reason > static_cast<std::uint8_t>(StopReason::energy_growth)) Reader::fail("stop reason " + std::to_string(reason));
+  if (reason > static_cast<std::uint8_t>(StopReason::energy_growth)) ByteReader::fail("stop reason " + std::to_string(reason));
   w.status_.reason = static_cast<StopReason>(reason);
   w.status_.message = r.str();
   // Cross-checks that keep a damaged file from indexing out of bounds.
@@ -259,8 +198,8 @@ World World::load(std::span<const std::uint8_t> bytes) {
   }
   ok = ok && static_cast<std::uint8_t>(w.status_.reason) <= static_cast<std::uint8_t>(StopReason::energy_growth);
   ok = ok && static_cast<int>(w.def_.mass_model) <= 1;
-  if (!ok) Reader::fail("inconsistent array sizes or indices");
-  if (r.at != bytes.size()) Reader::fail(std::to_string(bytes.size() - r.at) + " trailing bytes");
+  if (!ok) ByteReader::fail("inconsistent array sizes or indices");
+  if (r.at != bytes.size()) ByteReader::fail(std::to_string(bytes.size() - r.at) + " trailing bytes");
   return w;
 }
 

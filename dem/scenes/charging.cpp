@@ -6,8 +6,10 @@
 
 namespace dem::scenes {
 
-ChargeForces::ChargeForces(const World& w, int first_grain, const ChargeSpec& c, double density) : spec_(c), first_(first_grain) {
-  const auto m = w.body_mass();
+ChargeForces::ChargeForces(const World& w, int first_grain, const ChargeSpec& c, double density, int end_grain)
+    : spec_(c), first_(first_grain) {
+  const auto all = w.body_mass();
+  const auto m = end_grain < 0 ? all : all.first(static_cast<std::size_t>(end_grain));
   const bool sphere = w.def().mass_model == MassModel::sphere;
   constexpr double kPi = std::numbers::pi;
   double dmax = 0;

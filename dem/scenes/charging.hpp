@@ -18,8 +18,8 @@ inline constexpr int kChargeUpdate = 10;
 
 class ChargeForces {
  public:
-  // Grains are the bodies first_grain..end of w at construction.
-  ChargeForces(const World& w, int first_grain, const ChargeSpec& c, double density);
+  // Grains are the bodies first_grain..end_grain - 1 of w (end_grain < 0: to the last body).
+  ChargeForces(const World& w, int first_grain, const ChargeSpec& c, double density, int end_grain = -1);
   // Sets the body force of every grain (others keep none); with the repulsion on, from the
   // positions now, so a scene calls it again as grains move (every few steps).
   void apply(World& w) const;

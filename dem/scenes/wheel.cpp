@@ -9,6 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dem/bytes.hpp"
 #include "dem/text.hpp"
 
 namespace dem::scenes {
@@ -172,6 +173,86 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& b
   result_.charge_ratio_mean = bed.stats.charge_ratio_mean * to_now;
   result_.dt = world_.dt();
   block_len_ = std::max<std::int64_t>(1, static_cast<std::int64_t>(spec_.check_time / result_.dt));
+}
+
+namespace {
+constexpr char kWheelMagic[8] = {'R', 'G', 'L', 'W', 'H', 'E', 'E', 'L'};
+constexpr std::uint32_t kWheelFormat = 1;
+}  // namespace
+
+std::vector<std::uint8_t> WheelTest::save() const {
+  ByteWriter w;
+  w.out.insert(w.out.end(), kWheelMagic, kWheelMagic + 8);
+  w.pod(kWheelFormat);
+  w.vec(world_.save());
+  w.pod(static_cast<std::uint8_t>(phase_));
+  w.pod<std::int32_t>(wheel_);
+  for (double v : {load_per_m_, omega_, rim_radius_, surface_, drive_t0_, block_fy_, block_vy_}) w.pod(v);
+  for (std::int64_t v : {step_in_phase_, drive_steps_, block_n_, block_len_, series_every_}) w.pod(v);
+  w.pod<std::uint64_t>(next_snapshot_);
+  for (const auto* v : {&w_dp_, &w_fz_, &w_t_, &w_z_, &w_zl_, &w_tp_, &w_slip_}) w.vec(*v);
+  const WheelResult& r = result_;
+  for (double v : {r.load, r.static_sinkage, r.static_lug_sinkage, r.static_vertical, r.surface_y, r.rim_speed, r.forward_speed,
+                   r.charge_ratio_max, r.charge_ratio_mean, r.gravity, r.dt})
+    w.pod(v);
+  for (std::int64_t v : {r.resettle_steps, r.lower_steps, r.sink_steps, r.drive_steps}) w.pod(v);
+  w.pod<std::int32_t>(r.elements);
+  w.vec(r.series);
+  w.pod<std::uint64_t>(r.snapshots.size());
+  for (const WheelSnapshot& sn : r.snapshots) {
+    for (double v : {sn.t, sn.wheel_x, sn.wheel_y, sn.wheel_angle}) w.pod(v);
+    for (const auto* v : {&sn.x, &sn.y, &sn.r, &sn.vx, &sn.vy, &sn.cx, &sn.cy, &sn.cfx, &sn.cfy}) w.vec(*v);
+  }
+  return std::move(w.out);
+}
+
+namespace {
+World world_of_checkpoint(std::span<const std::uint8_t> bytes) {
+  ByteReader r(bytes);
+  r.need(8);
+  if (std::memcmp(bytes.data(), kWheelMagic, 8) != 0) ByteReader::fail("not a wheel-test checkpoint");
+  r.at = 8;
+  if (const auto f = r.pod<std::uint32_t>(); f != kWheelFormat) ByteReader::fail("wheel-test format " + std::to_string(f));
+  std::vector<std::uint8_t> world;
+  r.vec(world);
+  return World::load(world);
+}
+}  // namespace
+
+WheelTest::WheelTest(const WheelTestSpec& spec, const BedSpec& bed_spec, std::span<const std::uint8_t> checkpoint, Executor* ex)
+    : spec_(spec), world_(world_of_checkpoint(checkpoint)) {
+  validate(spec_);
+  world_.set_executor(ex);
+  ByteReader r(checkpoint);
+  r.at = 12;
+  r.at += r.pod<std::uint64_t>();  // the world, read above
+  const auto phase = r.pod<std::uint8_t>();
+  if (phase > static_cast<std::uint8_t>(WheelPhase::done)) ByteReader::fail("wheel phase " + std::to_string(phase));
+  phase_ = static_cast<WheelPhase>(phase);
+  wheel_ = r.pod<std::int32_t>();
+  if (wheel_ < Bed::kFirstGrain || wheel_ != world_.body_count() - 1) ByteReader::fail("wheel body " + std::to_string(wheel_));
+  for (double* v : {&load_per_m_, &omega_, &rim_radius_, &surface_, &drive_t0_, &block_fy_, &block_vy_}) *v = r.pod<double>();
+  for (std::int64_t* v : {&step_in_phase_, &drive_steps_, &block_n_, &block_len_, &series_every_}) *v = r.pod<std::int64_t>();
+  next_snapshot_ = r.pod<std::uint64_t>();
+  for (auto* v : {&w_dp_, &w_fz_, &w_t_, &w_z_, &w_zl_, &w_tp_, &w_slip_}) r.vec(*v);
+  WheelResult& res = result_;
+  for (double* v : {&res.load, &res.static_sinkage, &res.static_lug_sinkage, &res.static_vertical, &res.surface_y, &res.rim_speed,
+                    &res.forward_speed, &res.charge_ratio_max, &res.charge_ratio_mean, &res.gravity, &res.dt})
+    *v = r.pod<double>();
+  for (std::int64_t* v : {&res.resettle_steps, &res.lower_steps, &res.sink_steps, &res.drive_steps}) *v = r.pod<std::int64_t>();
+  res.elements = r.pod<std::int32_t>();
+  r.vec(res.series);
+  const auto n_snap = r.pod<std::uint64_t>();
+  if (n_snap > spec_.snapshots.size()) ByteReader::fail("snapshot count " + std::to_string(n_snap));
+  res.snapshots.resize(n_snap);
+  for (WheelSnapshot& sn : res.snapshots) {
+    for (double* v : {&sn.t, &sn.wheel_x, &sn.wheel_y, &sn.wheel_angle}) *v = r.pod<double>();
+    for (auto* v : {&sn.x, &sn.y, &sn.r, &sn.vx, &sn.vy, &sn.cx, &sn.cy, &sn.cfx, &sn.cfy}) r.vec(*v);
+  }
+  if (r.at != checkpoint.size()) ByteReader::fail("trailing bytes after the wheel test");
+  if (bed_spec.charge.enabled() && bed_spec.charge.coulomb)
+    charge_ = std::make_shared<const ChargeForces>(world_, Bed::kFirstGrain, bed_spec.charge, bed_spec.grain.density, wheel_);
+  if (phase_ == WheelPhase::done) finish();
 }
 
 WheelSample WheelTest::sample() const {

@@ -114,6 +114,12 @@ const char* to_string(WheelPhase p);
 class WheelTest {
  public:
   WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& bed_spec, Executor* ex = nullptr);
+  // Resumes from save(): with the spec and bed spec the test was started with, it continues
+  // to the same bits as a test that never stopped. Throws std::runtime_error on damaged bytes.
+  WheelTest(const WheelTestSpec& spec, const BedSpec& bed_spec, std::span<const std::uint8_t> checkpoint,
+            Executor* ex = nullptr);
+  // The whole state: the world, the phase and everything measured so far.
+  std::vector<std::uint8_t> save() const;
 
   // Runs at most max_steps steps; returns true when the test is complete. Throws
   // std::runtime_error with the engine's reason when the world stops.

@@ -2,7 +2,10 @@
 // phases, kinematics, equilibrium, trends with slip and gravity, wheel geometry, charging.
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstring>
+#include <memory>
 #include <map>
 
 #include "dem/electrostatics.hpp"
@@ -70,6 +73,40 @@ TEST(Wheel, StaticSinkageCarriesTheLoadAndDriveKinematicsAreExact) {
   EXPECT_DOUBLE_EQ(r0.forward_speed, r0.rim_speed);
   EXPECT_NEAR(r0.slip, 0.0, 1e-12);
   EXPECT_NEAR(r0.series.back().x - r0.series.front().x, t0.travel, 0.02 * t0.travel);
+}
+
+// Stopped twice (while sinking, and mid-drive), saved, restored on another thread count and
+// run on: every figure and every series sample equals the uninterrupted run's, bit for bit.
+TEST(Wheel, CheckpointResumesToTheSameBits) {
+  WheelTestSpec t = small_test(0.3);
+  t.travel = 0.02;
+  const WheelResult whole = run(t, 9.81);
+  runner::TbbExecutor one(1), two(2);
+  auto test = std::make_unique<WheelTest>(t, bed_at(9.81), small_bed(9.81), &two);
+  while (test->phase() != WheelPhase::sink) test->advance(1);
+  test->advance(50);
+  std::vector<std::uint8_t> bytes = test->save();
+  test = std::make_unique<WheelTest>(t, small_bed(9.81), bytes, &one);
+  EXPECT_EQ(test->phase(), WheelPhase::sink);
+  while (test->phase() != WheelPhase::drive) test->advance(100);
+  test->advance(static_cast<std::int64_t>(0.5 * whole.drive_steps));
+  bytes = test->save();
+  test = std::make_unique<WheelTest>(t, small_bed(9.81), bytes, &two);
+  while (!test->advance(1000)) {
+  }
+  const WheelResult& r = test->result();
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drawbar_pull.mean), std::bit_cast<std::uint64_t>(whole.drawbar_pull.mean));
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.torque.se), std::bit_cast<std::uint64_t>(whole.torque.se));
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.static_sinkage), std::bit_cast<std::uint64_t>(whole.static_sinkage));
+  EXPECT_EQ(r.sink_steps, whole.sink_steps);
+  ASSERT_EQ(r.series.size(), whole.series.size());
+  EXPECT_EQ(std::memcmp(r.series.data(), whole.series.data(), r.series.size() * sizeof(WheelSample)), 0);
+  ASSERT_EQ(r.snapshots.size(), whole.snapshots.size());
+  EXPECT_EQ(r.snapshots.back().x, whole.snapshots.back().x);
+  EXPECT_EQ(r.snapshots.back().cfy, whole.snapshots.back().cfy);
+  // Damaged bytes are refused, not run.
+  bytes.resize(bytes.size() / 2);
+  EXPECT_THROW(WheelTest(t, small_bed(9.81), bytes, &one), std::runtime_error);
 }
 
 TEST(Wheel, DrawbarPullGrowsWithSlip) {
