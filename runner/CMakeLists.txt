@@ -5,11 +5,17 @@ add_library(regolith_runner STATIC
   cli_bench.cpp
   cli_bed.cpp
   cli_wheel.cpp
+  wheel_job.cpp
+  study.cpp
+  cli_store.cpp
+  cli_run.cpp
   fidelity.cpp
   scene_options.cpp
 )
 target_include_directories(regolith_runner PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(regolith_runner PUBLIC regolith_dem TBB::tbb CLI11::CLI11 Threads::Threads)
+target_include_directories(regolith_runner PRIVATE ${XXHASH_INCLUDE_DIR})
+target_link_libraries(regolith_runner PUBLIC regolith_dem regolith_db TBB::tbb CLI11::CLI11 Threads::Threads
+  PRIVATE tomlplusplus::tomlplusplus ${XXHASH_LIBRARY})
 
 add_executable(regolith main.cpp)
 target_link_libraries(regolith PRIVATE regolith_runner)

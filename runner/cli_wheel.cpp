@@ -14,6 +14,7 @@
 #include "runner/progress.hpp"
 #include "runner/scene_options.hpp"
 #include "runner/tbb_executor.hpp"
+#include "runner/wheel_job.hpp"
 
 namespace runner {
 namespace {
@@ -21,18 +22,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct WheelCommand {
-  BedOptions bed;
-  dem::scenes::WheelTestSpec test;
-  std::string fidelity = "draft";
-  double gravity = 9.81;
-  double bed_gravity = -1;
-  double load_gravity = -1;
-  double rpm = 5.0;
-  double stiffness_scale = 0, speed_scale = 0, travel = 0;  // 0 = from the preset
-  std::string geometry = "exact";
-  double wheel_friction = -1;
-  double charge_scale = 0, field = 9.9, subsolar_angle = 0, debye_length = 1.0, coulomb_cutoff = 0;
-  bool coulomb = false;
+  WheelInputs in;
   int threads = 0;
   std::string bed_cache;
   bool no_bed_cache = false;
@@ -40,53 +30,20 @@ struct WheelCommand {
   std::string format = "table";
 };
 
-std::string default_cache() {
-  if (const char* c = std::getenv("REGOLITH_CACHE")) return std::string(c) + "/beds";
-  if (const char* x = std::getenv("XDG_CACHE_HOME")) return std::string(x) + "/regolith/beds";
-  if (const char* h = std::getenv("HOME")) return std::string(h) + "/.cache/regolith/beds";
-  return ".regolith-cache/beds";
-}
-
 void stat_json(Json& j, const char* key, const dem::scenes::SteadyStats& s, const char* unit) {
   j.key(key).begin_object().field("mean", s.mean).field("sd", s.sd).field("se", s.se).field("samples", s.samples).field("unit", unit).end_object();
 }
 
 void run_wheel(WheelCommand c, const CLI::App& cmd) {
-  const Fidelity& f = fidelity(c.fidelity);
-  if (!(c.gravity >= 0)) throw std::invalid_argument("--gravity = " + std::to_string(c.gravity) + " m/s^2 must be >= 0");
-  if (cmd.count("--bed-gravity") && !(c.bed_gravity >= 0))
-    throw std::invalid_argument("--bed-gravity = " + std::to_string(c.bed_gravity) + " m/s^2 must be >= 0");
-  if (cmd.count("--load-gravity") && !(c.load_gravity > 0))
-    throw std::invalid_argument("--load-gravity = " + std::to_string(c.load_gravity) + " m/s^2 must be > 0");
-  const double stiff = c.stiffness_scale > 0 ? c.stiffness_scale : f.stiffness_scale;
-  dem::scenes::WheelTestSpec& t = c.test;
-  t.speed_scale = c.speed_scale > 0 ? c.speed_scale : f.speed_scale;
-  t.travel = c.travel > 0 ? c.travel : f.travel;
-  t.omega = c.rpm * 2 * M_PI / 60;
-  t.load_gravity = c.load_gravity;
-  t.wheel.geometry = c.geometry == "clump" ? dem::scenes::WheelGeometry::clump : dem::scenes::WheelGeometry::exact;
-  if (cmd.count("--depth") == 0) c.bed.depth = f.depth;
-  if (cmd.count("--size-scale") == 0) c.bed.size_scale = f.size_scale;
-  c.bed.kn *= stiff;
-  c.bed.ks *= stiff;
-  c.bed.length = dem::scenes::required_bed_length(t);
-  dem::scenes::BedSpec bs = bed_spec(c.bed, c.bed_gravity >= 0 ? c.bed_gravity : c.gravity);
-  t.gravity = c.gravity;
-  bs.headroom = 2 * t.wheel.outer_radius() + 0.02;
-  bs.charge.scale = c.charge_scale;
-  bs.charge.field = c.field;
-  bs.charge.subsolar_angle_deg = c.subsolar_angle;
-  bs.charge.coulomb = c.coulomb;
-  bs.charge.debye_length = c.debye_length;
-  bs.charge.cutoff = c.coulomb_cutoff;
-  dem::validate(bs.charge);
-  t.wheel.material = bs.grain;
-  t.wheel.material.name = "wheel";
-  t.wheel.material.boundary = true;
-  t.wheel.material.rolling = dem::RollingModel::none;
-  t.wheel.material.rolling_friction = 0;
-  if (c.wheel_friction >= 0) t.wheel.material.friction = c.wheel_friction;
-  dem::scenes::validate(t);
+  if (cmd.count("--depth")) c.in.depth = c.in.bed.depth;
+  if (cmd.count("--size-scale")) c.in.size_scale = c.in.bed.size_scale;
+  if (cmd.count("--bed-gravity") && !(c.in.bed_gravity >= 0))
+    throw std::invalid_argument("--bed-gravity = " + std::to_string(c.in.bed_gravity) + " m/s^2 must be >= 0");
+  if (cmd.count("--load-gravity") && !(c.in.load_gravity > 0))
+    throw std::invalid_argument("--load-gravity = " + std::to_string(c.in.load_gravity) + " m/s^2 must be > 0");
+  const WheelSetup setup = resolve(c.in);
+  const dem::scenes::WheelTestSpec& t = setup.test;
+  const dem::scenes::BedSpec& bs = setup.bed;
 
   const bool quiet = c.format == "json";
   if (!quiet)
@@ -95,7 +52,7 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
   TbbExecutor ex(c.threads > 0 ? c.threads : default_threads());
   Progress progress(!quiet);
   const std::string key = dem::scenes::bed_key(bs);
-  const fs::path cache = c.bed_cache.empty() ? fs::path(default_cache()) : fs::path(c.bed_cache);
+  const fs::path cache = c.bed_cache.empty() ? fs::path(default_bed_cache()) : fs::path(c.bed_cache);
   const fs::path cached = cache / (key + ".bed");
   dem::scenes::Bed bed;
   bool from_cache = false;
@@ -158,12 +115,12 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
   }
   Json j;
   j.begin_object()
-      .field("fidelity", c.fidelity)
-      .field("gravity_m_s2", c.gravity)
+      .field("fidelity", c.in.fidelity)
+      .field("gravity_m_s2", t.gravity)
       .field("load_N", r.load)
       .field("slip", t.slip)
       .field("actual_slip", r.slip)
-      .field("charge_scale", c.charge_scale)
+      .field("charge_scale", bs.charge.scale)
       .field("static_sinkage_m", r.static_sinkage)
       .field("static_lug_sinkage_m", r.static_lug_sinkage)
       .field("static_vertical_N", r.static_vertical);
@@ -201,8 +158,8 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
     std::snprintf(b, sizeof b, "%9.4g ± %-8.2g %-4s (sd %.3g, %lld samples)", s.mean * scale, s.se * scale, unit, s.sd * scale, s.samples);
     return std::string(b);
   };
-  std::printf("wheel test: g = %.3g m/s^2, load W g = %.1f N, slip %.2f (actual %.4f), fidelity %s\n", c.gravity, r.load, t.slip,
-              r.slip, c.fidelity.c_str());
+  std::printf("wheel test: g = %.3g m/s^2, load W g = %.1f N, slip %.2f (actual %.4f), fidelity %s\n", t.gravity, r.load, t.slip,
+              r.slip, c.in.fidelity.c_str());
   std::printf("  bed %s%s: %d elements, surface at %.4f m\n", bed.key.c_str(), from_cache ? " (from cache)" : "", r.elements, r.surface_y);
   std::printf("  static sinkage      %.2f mm (rim), %.2f mm (lug tips); vertical force %.1f N\n", r.static_sinkage * 1e3,
               r.static_lug_sinkage * 1e3, r.static_vertical);
@@ -212,7 +169,7 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
   std::printf("  sinkage (rim)       %s\n", pm(r.sinkage, 1e3, "mm").c_str());
   std::printf("  DP/W %.4f   T/(W r) %.4f   over the last %.0f %% of %.3f m of rim travel\n", r.dp_over_w, r.t_over_wr,
               100 * t.window, t.travel);
-  if (c.charge_scale > 0)
+  if (bs.charge.scale > 0)
     std::printf("  electrostatic / gravitational force: max %.3g, mean %.3g\n", r.charge_ratio_max, r.charge_ratio_mean);
   std::printf("  cost %.1f s (bed %.1f s), dt %.3e s, %lld + %lld + %lld steps\n", seconds, bed_seconds, r.dt,
               static_cast<long long>(r.lower_steps), static_cast<long long>(r.sink_steps), static_cast<long long>(r.drive_steps));
@@ -230,44 +187,44 @@ void add_wheel_command(CLI::App& app) {
       "Reports drawbar pull, torque, vertical force and sinkage for the whole wheel (slice x width B),\n"
       "DP/W and T/(W r), as steady-state mean, standard error (block averaging) and standard deviation.\n\n" +
           fidelity_help());
-  cmd->add_option("--fidelity", c->fidelity, "draft, standard or paper")->capture_default_str();
-  cmd->add_option("--gravity", c->gravity, "gravity of the soil, m/s^2 (Earth 9.81, Moon 1.63)")->capture_default_str();
-  cmd->add_option("--bed-gravity", c->bed_gravity,
+  cmd->add_option("--fidelity", c->in.fidelity, "draft, standard or paper")->capture_default_str();
+  cmd->add_option("--gravity", c->in.gravity, "gravity of the soil, m/s^2 (Earth 9.81, Moon 1.63)")->capture_default_str();
+  cmd->add_option("--bed-gravity", c->in.bed_gravity,
                   "gravity the bed forms and settles at, m/s^2 (default: --gravity; 9.81 with --gravity 1.63 is a\n"
                   "lab-formed bed taken to the Moon, settled again there before the wheel comes)");
-  cmd->add_option("--load-gravity", c->load_gravity,
+  cmd->add_option("--load-gravity", c->in.load_gravity,
                   "gravity of the wheel's load W g, m/s^2 (default: --gravity; 1.63 with --gravity 9.81 is the\n"
                   "'reduced-weight' Earth test that granular scaling studies show to be optimistic)");
-  cmd->add_option("--slip", c->test.slip, "driving slip i = 1 - v/(omega r), 0-1")->capture_default_str();
-  cmd->add_option("--rpm", c->rpm, "wheel speed before --speed-scale, rpm (Table 3: 5)")->capture_default_str();
-  cmd->add_option("--speed-scale", c->speed_scale, "wheel speed multiplier (0 = the preset's)");
-  cmd->add_option("--stiffness-scale", c->stiffness_scale, "contact stiffness multiplier (0 = the preset's)");
-  cmd->add_option("--travel", c->travel, "rim travel of the drive phase, m (0 = the preset's)");
-  cmd->add_option("--window", c->test.window, "average over this last fraction of the drive")->capture_default_str();
-  cmd->add_option("--lower-speed", c->test.lower_speed,
+  cmd->add_option("--slip", c->in.test.slip, "driving slip i = 1 - v/(omega r), 0-1")->capture_default_str();
+  cmd->add_option("--rpm", c->in.rpm, "wheel speed before --speed-scale, rpm (Table 3: 5)")->capture_default_str();
+  cmd->add_option("--speed-scale", c->in.speed_scale, "wheel speed multiplier (0 = the preset's)");
+  cmd->add_option("--stiffness-scale", c->in.stiffness_scale, "contact stiffness multiplier (0 = the preset's)");
+  cmd->add_option("--travel", c->in.travel, "rim travel of the drive phase, m (0 = the preset's)");
+  cmd->add_option("--window", c->in.test.window, "average over this last fraction of the drive")->capture_default_str();
+  cmd->add_option("--lower-speed", c->in.test.lower_speed,
                   "speed the wheel is lowered at before the soil carries half its load, m/s (slows down near it)")
       ->capture_default_str();
-  cmd->add_option("--gap", c->test.gap, "lug tips above the surface at placement, m")->capture_default_str();
-  cmd->add_option("--diameter", c->test.wheel.diameter, "rim diameter without lugs, m (Table 3)")->capture_default_str();
-  cmd->add_option("--width", c->test.wheel.width, "wheel width B, m (Table 3)")->capture_default_str();
-  cmd->add_option("--lugs", c->test.wheel.lugs, "number of lugs NL, 0 = smooth wheel (Table 3)")->capture_default_str();
-  cmd->add_option("--lug-thickness", c->test.wheel.lug_thickness, "lug thickness, m (Table 3)")->capture_default_str();
-  cmd->add_option("--lug-height", c->test.wheel.lug_height, "lug height beyond the rim, m (Table 3)")->capture_default_str();
-  cmd->add_option("--mass", c->test.wheel.mass, "wheel load W, kg (Table 3)")->capture_default_str();
-  cmd->add_option("--wheel-geometry", c->geometry, "exact (rim circle + rounded lug segments) or clump (the paper's disks)")
+  cmd->add_option("--gap", c->in.test.gap, "lug tips above the surface at placement, m")->capture_default_str();
+  cmd->add_option("--diameter", c->in.test.wheel.diameter, "rim diameter without lugs, m (Table 3)")->capture_default_str();
+  cmd->add_option("--width", c->in.test.wheel.width, "wheel width B, m (Table 3)")->capture_default_str();
+  cmd->add_option("--lugs", c->in.test.wheel.lugs, "number of lugs NL, 0 = smooth wheel (Table 3)")->capture_default_str();
+  cmd->add_option("--lug-thickness", c->in.test.wheel.lug_thickness, "lug thickness, m (Table 3)")->capture_default_str();
+  cmd->add_option("--lug-height", c->in.test.wheel.lug_height, "lug height beyond the rim, m (Table 3)")->capture_default_str();
+  cmd->add_option("--mass", c->in.test.wheel.mass, "wheel load W, kg (Table 3)")->capture_default_str();
+  cmd->add_option("--wheel-geometry", c->in.geometry, "exact (rim circle + rounded lug segments) or clump (the paper's disks)")
       ->check(CLI::IsMember({"exact", "clump"}))
       ->capture_default_str();
-  cmd->add_option("--wheel-friction", c->wheel_friction, "wheel-soil friction (default: the grain friction; PAPER.md is silent)");
-  cmd->add_option("--charge-scale", c->charge_scale, "photoelectric charge multiplier (PAPER.md Eq. 11); 0 = none")
+  cmd->add_option("--wheel-friction", c->in.wheel_friction, "wheel-soil friction (default: the grain friction; PAPER.md is silent)");
+  cmd->add_option("--charge-scale", c->in.charge_scale, "photoelectric charge multiplier (PAPER.md Eq. 11); 0 = none")
       ->capture_default_str();
-  cmd->add_option("--field", c->field, "surface electric field E, V/m (Table 4)")->capture_default_str();
-  cmd->add_option("--subsolar-angle", c->subsolar_angle, "angle from the subsolar point theta, degrees (Table 4: 0-6)")
+  cmd->add_option("--field", c->in.field, "surface electric field E, V/m (Table 4)")->capture_default_str();
+  cmd->add_option("--subsolar-angle", c->in.subsolar_angle, "angle from the subsolar point theta, degrees (Table 4: 0-6)")
       ->capture_default_str();
-  cmd->add_flag("--coulomb", c->coulomb, "add the Debye-screened repulsion between the grain charges");
-  cmd->add_option("--debye-length", c->debye_length, "screening length of the repulsion, m")->capture_default_str();
-  cmd->add_option("--coulomb-cutoff", c->coulomb_cutoff, "cutoff of the repulsion, m (0 = three largest grain diameters)")
+  cmd->add_flag("--coulomb", c->in.coulomb, "add the Debye-screened repulsion between the grain charges");
+  cmd->add_option("--debye-length", c->in.debye_length, "screening length of the repulsion, m")->capture_default_str();
+  cmd->add_option("--coulomb-cutoff", c->in.coulomb_cutoff, "cutoff of the repulsion, m (0 = three largest grain diameters)")
       ->capture_default_str();
-  add_bed_options(cmd, c->bed, false);
+  add_bed_options(cmd, c->in.bed, false);
   cmd->add_option("--threads", c->threads, "worker threads (0 = all cores)")->capture_default_str();
   cmd->add_option("--bed-cache", c->bed_cache, "folder of settled beds by key (default $REGOLITH_CACHE/beds or ~/.cache/regolith/beds)");
   cmd->add_flag("--no-bed-cache", c->no_bed_cache, "always build the bed, and do not store it");

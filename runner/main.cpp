@@ -18,6 +18,8 @@ int main(int argc, char** argv) {
   runner::add_bench_command(app);
   runner::add_bed_command(app);
   runner::add_wheel_command(app);
+  runner::add_store_commands(app);
+  runner::add_run_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -111,6 +111,7 @@ void add_bed_options(CLI::App* cmd, BedOptions& o, bool with_geometry) {
       ->capture_default_str();
   cmd->add_option("--max-settle-steps", o.max_settle_steps,
                   "give up settling after this many steps (0 = twenty times the fall time through the depth)")->capture_default_str();
+  cmd->add_option("--dt-safety", o.dt_safety, "time step as a fraction of the critical one, (0, 1]")->capture_default_str();
   cmd->add_option("--seed", o.seed, "seed of the bed")->capture_default_str();
 }
 
@@ -118,6 +119,7 @@ dem::scenes::BedSpec bed_spec(const BedOptions& o, double gravity) {
   dem::scenes::BedSpec s;
   s.length = o.length;
   s.depth = o.depth;
+  s.dt_safety = o.dt_safety;
   s.gsd = parse_gsd(o.gsd);
   if (!o.templates.empty()) {
     s.shapes.clear();

@@ -25,6 +25,7 @@ struct BedOptions {
   double density = 2770, kn = 5e7, ks = 5e7, friction = 0.18, damping = 0.7;
   double wall_friction = 0.18;
   double kinetic_ratio = 1e-4, unbalanced_ratio = 1e-2;
+  double dt_safety = 0.2;  // dt = this x the critical step
   long long max_settle_steps = 0;  // 0 = twenty fall times through the depth
   unsigned long long seed = 1;
 };

@@ -104,7 +104,8 @@ void validate(const WheelTestSpec& s) {
   need(s.gravity < 0 || std::isfinite(s.gravity), "gravity = " + num(s.gravity) + " m/s^2 must be finite");
   need(s.load_gravity < 0 || (std::isfinite(s.load_gravity) && s.load_gravity > 0),
        "load_gravity = " + num(s.load_gravity) + " m/s^2 must be > 0: the wheel is lowered until the soil carries its weight");
-  need(std::isfinite(s.slip) && s.slip >= 0 && s.slip <= 1, "slip = " + num(s.slip) + " must be within 0-1 (driving slip)");
+  need(std::isfinite(s.slip) && s.slip >= -1 && s.slip <= 1,
+       "slip = " + num(s.slip) + " must be within 0-1 (driving), or -1-0 (braking: pushed faster than it turns)");
   need(pos(s.omega), "omega = " + num(s.omega) + " rad/s must be > 0");
   need(pos(s.speed_scale), "speed_scale = " + num(s.speed_scale) + " must be > 0");
   need(pos(s.travel), "travel = " + num(s.travel) + " m must be > 0");
@@ -117,8 +118,9 @@ void validate(const WheelTestSpec& s) {
 }
 
 double required_bed_length(const WheelTestSpec& s) {
-  // Sized for free rolling (the longest forward travel), so every slip shares the bed.
-  return 4 * s.wheel.outer_radius() + s.travel;
+  // Sized for free rolling (the longest forward travel of a driven wheel), so every driving
+  // slip shares the bed; a braked wheel (slip < 0) travels (1 - i) times further.
+  return 4 * s.wheel.outer_radius() + s.travel * std::max(1.0, 1.0 - s.slip);
 }
 
 WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& bed_spec, Executor* ex)

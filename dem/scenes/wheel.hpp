@@ -39,7 +39,7 @@ struct WheelDef {  // PAPER.md Table 3
 
 struct WheelTestSpec {
   WheelDef wheel;
-  double slip = 0.2;          // i = 1 - v / (omega r): 0 free rolling, 1 spinning in place
+  double slip = 0.2;          // i = 1 - v / (omega r): 0 free rolling, 1 spinning in place, < 0 braked
   double omega = 0.5236;      // rad/s (5 rpm, PAPER.md Table 3)
   double speed_scale = 1.0;   // multiplies omega and so v (a speed knob; check the inertial number)
   // Gravity of the soil during the test, m/s^2; < 0 = the gravity the bed formed at. A bed

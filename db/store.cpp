@@ -1,0 +1,617 @@
+#include "db/store.hpp"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <filesystem>
+
+namespace db {
+namespace {
+
+struct Column {
+  const char* name;
+  const char* type;
+  const char* doc;
+};
+
+struct Table {
+  const char* name;
+  const char* doc;
+  std::vector<Column> columns;
+  const char* constraints;  // after the columns, or ""
+  const char* options;      // after the closing parenthesis, or ""
+};
+
+std::vector<Column> result_columns() {
+  std::vector<Column> c{
+      {"job_id", "INTEGER PRIMARY KEY REFERENCES jobs(id) ON DELETE CASCADE", "the job"},
+      {"load_N", "REAL", "wheel load W g, N"},
+      {"static_sinkage_m", "REAL", "rim sinkage at the end of the static phase, m"},
+      {"static_lug_sinkage_m", "REAL", "lowest lug tip below the surface then, m"},
+      {"static_vertical_N", "REAL", "mean vertical contact force then, N"},
+      {"surface_y_m", "REAL", "undisturbed surface height under the wheel, m"},
+  };
+  static const char* stats[][2] = {{"drawbar_pull_N", "drawbar pull of the whole wheel, N"},
+                                   {"torque_Nm", "drive torque, N m"},
+                                   {"torque_paper_Nm", "torque by PAPER.md Eq. 10, N m"},
+                                   {"vertical_N", "vertical contact force, N"},
+                                   {"sinkage_m", "rim sinkage during the drive, m"},
+                                   {"lug_sinkage_m", "lug-tip sinkage during the drive, m"}};
+  static std::vector<std::string> names;  // stable storage for the generated names and docs
+  if (names.empty())
+    for (const auto& s : stats)
+      for (const char* suffix : {"_mean", "_sd", "_se"}) {
+        names.push_back(std::string(s[0]) + suffix);
+        names.push_back(std::string(s[1]) + (suffix == std::string("_mean") ? ": mean over the window"
+                                             : suffix == std::string("_sd")  ? ": standard deviation"
+                                                                             : ": standard error (block averaging)"));
+      }
+  for (std::size_t k = 0; k < names.size(); k += 2) c.push_back({names[k].c_str(), "REAL", names[k + 1].c_str()});
+  const std::vector<Column> rest{
+      {"window_samples", "INTEGER", "steps averaged"},
+      {"dp_over_w", "REAL", "drawbar pull / W g"},
+      {"t_over_wr", "REAL", "torque / (W g r)"},
+      {"actual_slip", "REAL", "slip measured over the window"},
+      {"rim_speed_m_s", "REAL", "omega r, m/s"},
+      {"forward_speed_m_s", "REAL", "(1 - i) omega r, m/s"},
+      {"charge_ratio_max", "REAL", "largest electrostatic / gravitational force on a grain"},
+      {"charge_ratio_mean", "REAL", "mean of that ratio"},
+      {"gravity_m_s2", "REAL", "gravity of the soil during the test"},
+      {"dt_s", "REAL", "time step, s"},
+      {"elements", "INTEGER", "disks in the world, wheel included"},
+      {"resettle_steps", "INTEGER", "steps settling the bed again at the test's gravity"},
+      {"lower_steps", "INTEGER", "steps lowering the wheel"},
+      {"sink_steps", "INTEGER", "steps of the static-sinkage phase"},
+      {"drive_steps", "INTEGER", "steps of the drive"},
+      {"bed_key", "TEXT", "the settled bed (beds.key)"},
+      {"bed_seconds", "REAL", "wall time building the bed (0 when it came from the store)"},
+      {"wall_seconds", "REAL", "wall time of the job's last attempt, s"},
+      {"element_steps_per_s", "REAL", "throughput of the last attempt"},
+      {"engine_version", "TEXT", "regolith version and physics version"},
+  };
+  c.insert(c.end(), rest.begin(), rest.end());
+  return c;
+}
+
+const std::vector<Table>& tables() {
+  static const std::vector<Table> t{
+      {"schema_version", "the store's schema version (forward migrations on open)", {{"version", "INTEGER NOT NULL", "schema version"}}, "", ""},
+      {"studies",
+       "one row per study file added",
+       {{"id", "INTEGER PRIMARY KEY", "study id"},
+        {"name", "TEXT NOT NULL UNIQUE", "[study] name"},
+        {"description", "TEXT", "[study] description"},
+        {"fidelity", "TEXT", "[study] fidelity preset"},
+        {"spec", "TEXT NOT NULL", "the study file's text"},
+        {"created", "TEXT NOT NULL", "UTC time it was added"}},
+       "",
+       ""},
+      {"jobs",
+       "one row per distinct job (same identity = same job, shared by studies)",
+       {{"id", "INTEGER PRIMARY KEY", "job id"},
+        {"identity", "TEXT NOT NULL UNIQUE", "XXH3-128 of the canonical parameters and the physics version"},
+        {"params", "TEXT NOT NULL", "canonical JSON of every resolved parameter; json_extract(params, '$.slip')"},
+        {"status", "TEXT NOT NULL DEFAULT 'pending' CHECK (status IN ('pending','running','done','failed','cancelled'))",
+         "pending, running, done, failed or cancelled"},
+        {"attempts", "INTEGER NOT NULL DEFAULT 0", "claims that did not end in a graceful stop"},
+        {"resumes", "INTEGER NOT NULL DEFAULT 0", "times the job continued from a checkpoint"},
+        {"worker", "TEXT", "host:pid running it"},
+        {"heartbeat", "REAL", "unix time of the worker's last sign of life"},
+        {"started", "REAL", "unix time of the last claim"},
+        {"finished", "REAL", "unix time it finished"},
+        {"phase", "TEXT", "bed, lower, sinkage, drive, done"},
+        {"progress", "REAL NOT NULL DEFAULT 0", "fraction of the job, 0-1"},
+        {"cost", "REAL NOT NULL", "relative cost estimate; the longest runs first"},
+        {"error", "TEXT", "why the last attempt failed"}},
+       "",
+       ""},
+      {"study_jobs",
+       "which jobs each study holds, with the swept values",
+       {{"study_id", "INTEGER NOT NULL REFERENCES studies(id) ON DELETE CASCADE", "study"},
+        {"job_id", "INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE", "job"},
+        {"label", "TEXT NOT NULL", "the swept values, 'slip=0.3 gravity=1.63'"}},
+       ", PRIMARY KEY (study_id, job_id)",
+       " WITHOUT ROWID"},
+      {"results", "one row per finished job: every reported quantity", result_columns(), "", ""},
+      {"series",
+       "downsampled time series of the drive, whole-wheel forces",
+       {{"job_id", "INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE", "job"},
+        {"idx", "INTEGER NOT NULL", "sample number"},
+        {"t_s", "REAL", "time since the drive started, s"},
+        {"x_m", "REAL", "wheel centre, m"},
+        {"drawbar_pull_N", "REAL", "N"},
+        {"vertical_N", "REAL", "N"},
+        {"torque_Nm", "REAL", "N m"},
+        {"torque_paper_Nm", "REAL", "N m"},
+        {"sinkage_m", "REAL", "m"},
+        {"lug_sinkage_m", "REAL", "m"},
+        {"slip", "REAL", "actual slip"}},
+       ", PRIMARY KEY (job_id, idx)",
+       " WITHOUT ROWID"},
+      {"snapshots",
+       "particle snapshots at set fractions of the drive",
+       {{"job_id", "INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE", "job"},
+        {"idx", "INTEGER NOT NULL", "snapshot number"},
+        {"t_s", "REAL", "time since the drive started, s"},
+        {"wheel_x_m", "REAL", "wheel centre"},
+        {"wheel_y_m", "REAL", "wheel centre"},
+        {"wheel_angle_rad", "REAL", "wheel angle"},
+        {"elements", "INTEGER", "element count"},
+        {"element_data", "BLOB", "float32 little-endian x, y, r, vx, vy per element"},
+        {"contacts", "INTEGER", "contact count"},
+        {"contact_data", "BLOB", "float32 little-endian x, y, fx, fy per contact (N/m)"}},
+       ", PRIMARY KEY (job_id, idx)",
+       ""},
+      {"checkpoints",
+       "the last checkpoint of an unfinished job",
+       {{"job_id", "INTEGER PRIMARY KEY REFERENCES jobs(id) ON DELETE CASCADE", "job"},
+        {"phase", "TEXT", "phase at the checkpoint"},
+        {"progress", "REAL", "fraction done"},
+        {"saved", "REAL", "unix time"},
+        {"state", "BLOB NOT NULL", "engine state"}},
+       "",
+       ""},
+      {"beds",
+       "settled beds by key, shared by every job whose bed spec is the same",
+       {{"key", "TEXT PRIMARY KEY", "hash of everything that shapes the bed"},
+        {"spec", "TEXT NOT NULL", "canonical bed spec"},
+        {"elements", "INTEGER", "disks"},
+        {"seconds", "REAL", "wall time it took"},
+        {"created", "TEXT NOT NULL", "UTC time"},
+        {"state", "BLOB NOT NULL", "the settled world"}},
+       "",
+       ""},
+  };
+  return t;
+}
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+[[noreturn]] void not_ours(const std::string& path, const std::string& why) {
+  throw Error(path + " is not a regolith database (" + why + "); it was left untouched");
+}
+
+bool pid_dead(const std::string& worker) {
+  static const std::string host = [] {
+    char h[256] = {};
+    gethostname(h, sizeof h - 1);
+    return std::string(h);
+  }();
+  const auto colon = worker.rfind(':');
+  if (colon == std::string::npos || worker.substr(0, colon) != host) return false;
+  const long pid = std::strtol(worker.c_str() + colon + 1, nullptr, 10);
+  if (pid <= 0) return false;
+  return kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH;
+}
+
+}  // namespace
+
+std::string this_worker() {
+  char h[256] = {};
+  gethostname(h, sizeof h - 1);
+  return std::string(h) + ":" + std::to_string(getpid());
+}
+
+double now_seconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+std::string schema_reference() {
+  std::string s = "Schema version " + std::to_string(kSchemaVersion) +
+                  ". Times are unix seconds (datetime(x, 'unixepoch') shows them); forces are for the whole\n"
+                  "wheel (the 2D slice times the wheel width). Parameters: json_extract(jobs.params, '$.key').\n"
+                  "View results_by_job: studies x jobs x results with the swept label and the main parameters.\n";
+  for (const Table& t : tables()) {
+    s.append("\n").append(t.name).append(": ").append(t.doc).append("\n");
+    for (const Column& c : t.columns) {
+      char line[400];
+      std::snprintf(line, sizeof line, "  %-22s %s\n", c.name, c.doc);
+      s += line;
+    }
+  }
+  return s;
+}
+
+Store::Store(std::unique_ptr<Connection> c) : c_(std::move(c)) {}
+Store::Store(Store&&) noexcept = default;
+Store::~Store() = default;
+
+Store Store::open(const std::string& path, bool create) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const bool exists = fs::exists(path, ec);
+  if (!exists && !create)
+    throw Error("no database at " + path + " (regolith study add FILE creates one; --db names another)");
+  if (exists) {
+    if (fs::is_directory(path, ec)) throw Error(path + " is a folder, not a database file");
+    if (fs::file_size(path, ec) > 0 && !looks_like_sqlite(path)) not_ours(path, "not an SQLite file");
+  }
+  auto c = std::make_unique<Connection>(path, exists ? Connection::Mode::read_write : Connection::Mode::create);
+  c->exec("PRAGMA foreign_keys = ON");
+  Store s(std::move(c));
+  // Read before anything is written: a damaged or foreign file stops here untouched.
+  int user_tables = 0;
+  bool has_version = false;
+  try {
+    Statement q = s.c_->prepare("SELECT name FROM sqlite_master WHERE type = 'table'");
+    while (q.step()) {
+      ++user_tables;
+      if (q.text(0) == "schema_version") has_version = true;
+    }
+  } catch (const Error& e) {
+    not_ours(path, e.what());
+  }
+  if (user_tables > 0 && !has_version) not_ours(path, "it holds other tables and no schema_version");
+  if (!has_version) s.c_->exec("PRAGMA journal_mode = WAL");
+  s.migrate();
+  return s;
+}
+
+void Store::migrate() {
+  Transaction tx(*c_);
+  int version = 0;
+  {
+    Statement q = c_->prepare("SELECT name FROM sqlite_master WHERE type = 'table' AND name = 'schema_version'");
+    if (q.step()) {
+      Statement v = c_->prepare("SELECT max(version) FROM schema_version");
+      if (v.step()) version = static_cast<int>(v.integer(0));
+    }
+  }
+  if (version > kSchemaVersion)
+    throw Error(c_->path() + " has schema version " + std::to_string(version) + ", newer than this regolith's " +
+                std::to_string(kSchemaVersion) + ": use a newer regolith");
+  if (version == kSchemaVersion) return;
+  // Forward migrations, one block per version; version 1 is the first schema.
+  if (version < 1) {
+    for (const Table& t : tables()) {
+      std::string sql = "CREATE TABLE " + std::string(t.name) + " (";
+      for (std::size_t k = 0; k < t.columns.size(); ++k)
+        sql += (k ? ", " : "") + std::string(t.columns[k].name) + " " + t.columns[k].type;
+      sql += std::string(t.constraints) + ")" + t.options;
+      c_->exec(sql);
+    }
+    c_->exec(
+        "CREATE INDEX jobs_status ON jobs(status, cost);"
+        "CREATE INDEX study_jobs_job ON study_jobs(job_id);"
+        "CREATE VIEW results_by_job AS SELECT s.name AS study, sj.label, j.id AS job_id, j.status, "
+        "json_extract(j.params, '$.slip') AS slip, json_extract(j.params, '$.gravity') AS gravity, "
+        "json_extract(j.params, '$.load_gravity') AS load_gravity, json_extract(j.params, '$.charge_scale') AS charge_scale, "
+        "json_extract(j.params, '$.fidelity') AS fidelity, json_extract(j.params, '$.seed') AS seed, r.* "
+        "FROM studies s JOIN study_jobs sj ON sj.study_id = s.id JOIN jobs j ON j.id = sj.job_id "
+        "LEFT JOIN results r ON r.job_id = j.id");
+  }
+  c_->exec("DELETE FROM schema_version");
+  c_->prepare("INSERT INTO schema_version(version) VALUES (?)").bind(1, kSchemaVersion).run();
+  tx.commit();
+}
+
+AddReport Store::add_study(const std::string& name, const std::string& description, const std::string& fidelity,
+                           const std::string& spec, const std::vector<NewJob>& jobs) {
+  Transaction tx(*c_);
+  AddReport r;
+  {
+    Statement q = c_->prepare("SELECT id, spec FROM studies WHERE name = ?");
+    q.bind(1, name);
+    if (q.step()) {
+      r.study_id = q.integer(0);
+      r.study_existed = true;
+      if (q.text(1) != spec)
+        c_->prepare("UPDATE studies SET spec = ?, description = ?, fidelity = ? WHERE id = ?")
+            .bind_all(spec, description, fidelity, r.study_id)
+            .run();
+    }
+  }
+  if (!r.study_existed) {
+    c_->prepare("INSERT INTO studies(name, description, fidelity, spec, created) VALUES (?, ?, ?, ?, ?)")
+        .bind_all(name, description, fidelity, spec, utc_now())
+        .run();
+    r.study_id = c_->last_insert_id();
+  }
+  Statement find = c_->prepare("SELECT id FROM jobs WHERE identity = ?");
+  Statement insert = c_->prepare("INSERT INTO jobs(identity, params, cost) VALUES (?, ?, ?)");
+  Statement link = c_->prepare("INSERT OR IGNORE INTO study_jobs(study_id, job_id, label) VALUES (?, ?, ?)");
+  for (const NewJob& j : jobs) {
+    std::int64_t id = 0;
+    find.bind(1, j.identity);
+    if (find.step()) {
+      id = find.integer(0);
+      ++r.reused;
+    } else {
+      insert.bind_all(j.identity, j.params, j.cost);
+      insert.run();
+      insert.reset();
+      id = c_->last_insert_id();
+      ++r.added;
+    }
+    find.reset();
+    link.bind_all(r.study_id, id, j.label);
+    link.run();
+    link.reset();
+  }
+  tx.commit();
+  return r;
+}
+
+std::vector<StudyInfo> Store::studies() {
+  std::vector<StudyInfo> out;
+  Statement q = c_->prepare(
+      "SELECT s.id, s.name, coalesce(s.description, ''), coalesce(s.fidelity, ''), s.spec, s.created, count(j.id), "
+      "coalesce(sum(j.status = 'done'), 0), coalesce(sum(j.status = 'failed'), 0) FROM studies s "
+      "LEFT JOIN study_jobs sj ON sj.study_id = s.id LEFT JOIN jobs j ON j.id = sj.job_id GROUP BY s.id ORDER BY s.id");
+  while (q.step())
+    out.push_back({q.integer(0), q.text(1), q.text(2), q.text(3), q.text(4), q.text(5), static_cast<int>(q.integer(6)),
+                   static_cast<int>(q.integer(7)), static_cast<int>(q.integer(8))});
+  return out;
+}
+
+std::optional<StudyInfo> Store::study(const std::string& name) {
+  for (StudyInfo& s : studies())
+    if (s.name == name) return s;
+  return std::nullopt;
+}
+
+int Store::remove_study(const std::string& name) {
+  Transaction tx(*c_);
+  std::int64_t id = 0;
+  {
+    Statement q = c_->prepare("SELECT id FROM studies WHERE name = ?");
+    q.bind(1, name);
+    if (!q.step()) throw Error("no study named '" + name + "'");
+    id = q.integer(0);
+  }
+  {
+    Statement q = c_->prepare(
+        "SELECT count(*) FROM study_jobs sj JOIN jobs j ON j.id = sj.job_id WHERE sj.study_id = ? AND j.status = 'running'");
+    q.bind(1, id);
+    q.step();
+    if (q.integer(0) > 0)
+      throw Error("study '" + name + "' has " + std::to_string(q.integer(0)) + " running jobs: stop the runner first");
+  }
+  c_->prepare("DELETE FROM studies WHERE id = ?").bind(1, id).run();
+  c_->exec("DELETE FROM jobs WHERE id NOT IN (SELECT job_id FROM study_jobs)");
+  const int removed = c_->changes();
+  tx.commit();
+  return removed;
+}
+
+std::optional<Claim> Store::claim(const std::string& worker, const std::string& study, double stale_after_s, int max_attempts) {
+  Transaction tx(*c_);
+  const double now = now_seconds();
+  {
+    // Requeue (or, out of attempts, fail) jobs whose worker is gone.
+    std::vector<std::pair<std::int64_t, int>> gone;
+    Statement q = c_->prepare("SELECT id, worker, heartbeat, attempts FROM jobs WHERE status = 'running'");
+    while (q.step())
+      if (pid_dead(q.text(1)) || q.real(2) < now - stale_after_s) gone.emplace_back(q.integer(0), static_cast<int>(q.integer(3)));
+    for (const auto& [id, attempts] : gone) {
+      if (attempts >= max_attempts)
+        c_->prepare("UPDATE jobs SET status = 'failed', worker = NULL, error = ? WHERE id = ?")
+            .bind_all("its worker stopped without a word on attempt " + std::to_string(attempts) + " of " +
+                          std::to_string(max_attempts),
+                      id)
+            .run();
+      else
+        c_->prepare("UPDATE jobs SET status = 'pending', worker = NULL, error = 'its worker stopped; requeued' WHERE id = ?")
+            .bind(1, id)
+            .run();
+    }
+  }
+  std::string sql =
+      "SELECT j.id, j.identity, j.params, j.attempts, (SELECT label FROM study_jobs WHERE job_id = j.id LIMIT 1), "
+      "EXISTS (SELECT 1 FROM checkpoints c WHERE c.job_id = j.id) FROM jobs j WHERE j.status = 'pending'";
+  if (!study.empty()) sql += " AND j.id IN (SELECT job_id FROM study_jobs sj JOIN studies s ON s.id = sj.study_id WHERE s.name = ?)";
+  sql += " ORDER BY j.cost DESC, j.id LIMIT 1";
+  Statement q = c_->prepare(sql);
+  if (!study.empty()) q.bind(1, study);
+  if (!q.step()) {
+    tx.commit();
+    return std::nullopt;
+  }
+  Claim c{q.integer(0), q.text(1), q.text(2), q.text(4), static_cast<int>(q.integer(3)) + 1, q.integer(5) != 0};
+  c_->prepare("UPDATE jobs SET status = 'running', worker = ?, attempts = attempts + 1, heartbeat = ?, started = ? WHERE id = ?")
+      .bind_all(worker, now, now, c.id)
+      .run();
+  tx.commit();
+  return c;
+}
+
+void Store::heartbeat(const std::string& worker) {
+  c_->prepare("UPDATE jobs SET heartbeat = ? WHERE worker = ? AND status = 'running'").bind_all(now_seconds(), worker).run();
+}
+
+namespace {
+bool owned(Connection& c, std::int64_t job, const std::string& worker) {
+  Statement q = c.prepare("SELECT 1 FROM jobs WHERE id = ? AND worker = ? AND status = 'running'");
+  q.bind_all(job, worker);
+  return q.step();
+}
+}  // namespace
+
+bool Store::save_checkpoint(std::int64_t job, const std::string& worker, const std::vector<std::uint8_t>& state,
+                            const std::string& phase, double progress) {
+  Transaction tx(*c_);
+  if (!owned(*c_, job, worker)) return false;
+  c_->prepare("INSERT OR REPLACE INTO checkpoints(job_id, phase, progress, saved, state) VALUES (?, ?, ?, ?, ?)")
+      .bind_all(job, phase, progress, now_seconds(), std::span<const std::uint8_t>(state))
+      .run();
+  c_->prepare("UPDATE jobs SET phase = ?, progress = ?, heartbeat = ? WHERE id = ?").bind_all(phase, progress, now_seconds(), job).run();
+  tx.commit();
+  return true;
+}
+
+std::optional<std::vector<std::uint8_t>> Store::checkpoint(std::int64_t job) {
+  Statement q = c_->prepare("SELECT state FROM checkpoints WHERE job_id = ?");
+  q.bind(1, job);
+  if (!q.step()) return std::nullopt;
+  return q.blob(0);
+}
+
+void Store::note_resume(std::int64_t job) { c_->prepare("UPDATE jobs SET resumes = resumes + 1 WHERE id = ?").bind(1, job).run(); }
+
+void Store::set_progress(std::int64_t job, const std::string& worker, const std::string& phase, double progress) {
+  c_->prepare("UPDATE jobs SET phase = ?, progress = ? WHERE id = ? AND worker = ?").bind_all(phase, progress, job, worker).run();
+}
+
+bool Store::finish(std::int64_t job, const std::string& worker, const ResultRow& result, const std::vector<SeriesRow>& series,
+                   const std::vector<SnapshotRow>& snapshots) {
+  Transaction tx(*c_);
+  if (!owned(*c_, job, worker)) return false;
+  for (const char* t : {"results", "series", "snapshots", "checkpoints"})
+    c_->prepare(std::string("DELETE FROM ") + t + " WHERE job_id = ?").bind(1, job).run();
+  std::string cols = "job_id", marks = "?";
+  for (const auto& [n, v] : result.numbers) cols += ", " + n, marks += ", ?";
+  for (const auto& [n, v] : result.texts) cols += ", " + n, marks += ", ?";
+  Statement ins = c_->prepare("INSERT INTO results(" + cols + ") VALUES (" + marks + ")");
+  int i = 1;
+  ins.bind(i++, job);
+  for (const auto& [n, v] : result.numbers) ins.bind(i++, v);
+  for (const auto& [n, v] : result.texts) ins.bind(i++, v);
+  ins.run();
+  Statement s = c_->prepare(
+      "INSERT INTO series(job_id, idx, t_s, x_m, drawbar_pull_N, vertical_N, torque_Nm, torque_paper_Nm, sinkage_m, lug_sinkage_m, "
+      "slip) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  for (std::size_t k = 0; k < series.size(); ++k) {
+    const SeriesRow& r = series[k];
+    s.bind_all(job, static_cast<std::int64_t>(k), r.t, r.x, r.drawbar_pull, r.vertical, r.torque, r.torque_paper, r.sinkage,
+               r.lug_sinkage, r.slip);
+    s.run();
+    s.reset();
+  }
+  Statement sn = c_->prepare(
+      "INSERT INTO snapshots(job_id, idx, t_s, wheel_x_m, wheel_y_m, wheel_angle_rad, elements, element_data, contacts, "
+      "contact_data) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  for (std::size_t k = 0; k < snapshots.size(); ++k) {
+    const SnapshotRow& r = snapshots[k];
+    sn.bind_all(job, static_cast<std::int64_t>(k), r.t, r.wheel_x, r.wheel_y, r.wheel_angle, r.elements,
+                std::span<const std::uint8_t>(r.element_data), r.contacts, std::span<const std::uint8_t>(r.contact_data));
+    sn.run();
+    sn.reset();
+  }
+  c_->prepare("UPDATE jobs SET status = 'done', worker = NULL, finished = ?, phase = 'done', progress = 1, error = NULL WHERE id = ?")
+      .bind_all(now_seconds(), job)
+      .run();
+  tx.commit();
+  return true;
+}
+
+void Store::fail(std::int64_t job, const std::string& worker, const std::string& error, int max_attempts) {
+  Transaction tx(*c_);
+  if (!owned(*c_, job, worker)) return;
+  c_->prepare(
+        "UPDATE jobs SET status = CASE WHEN attempts >= ? THEN 'failed' ELSE 'pending' END, worker = NULL, error = ? WHERE id = ?")
+      .bind_all(max_attempts, error, job)
+      .run();
+  // A failed attempt starts again from the beginning.
+  c_->prepare("DELETE FROM checkpoints WHERE job_id = ?").bind(1, job).run();
+  tx.commit();
+}
+
+void Store::release(std::int64_t job, const std::string& worker) {
+  Transaction tx(*c_);
+  if (!owned(*c_, job, worker)) return;
+  c_->prepare("UPDATE jobs SET status = 'pending', worker = NULL, attempts = attempts - 1 WHERE id = ?").bind(1, job).run();
+  tx.commit();
+}
+
+std::optional<std::vector<std::uint8_t>> Store::bed(const std::string& key) {
+  Statement q = c_->prepare("SELECT state FROM beds WHERE key = ?");
+  q.bind(1, key);
+  if (!q.step()) return std::nullopt;
+  return q.blob(0);
+}
+
+void Store::put_bed(const std::string& key, const std::string& spec, const std::vector<std::uint8_t>& state, std::int64_t elements,
+                    double seconds) {
+  c_->prepare("INSERT OR IGNORE INTO beds(key, spec, elements, seconds, created, state) VALUES (?, ?, ?, ?, ?, ?)")
+      .bind_all(key, spec, elements, seconds, utc_now(), std::span<const std::uint8_t>(state))
+      .run();
+}
+
+namespace {
+std::string study_filter(const std::string& study, const char* job_column) {
+  if (study.empty()) return "";
+  return std::string(" AND ") + job_column +
+         " IN (SELECT job_id FROM study_jobs sj JOIN studies s ON s.id = sj.study_id WHERE s.name = ?)";
+}
+}  // namespace
+
+std::vector<StatusCount> Store::counts(const std::string& study) {
+  Statement q = c_->prepare("SELECT status, count(*) FROM jobs j WHERE 1" + study_filter(study, "j.id") + " GROUP BY status");
+  if (!study.empty()) q.bind(1, study);
+  std::vector<StatusCount> out;
+  while (q.step()) out.push_back({q.text(0), static_cast<int>(q.integer(1))});
+  return out;
+}
+
+std::vector<JobInfo> Store::jobs(const std::string& study, const std::string& status) {
+  std::string sql =
+      "SELECT j.id, j.identity, coalesce(sj.label, ''), j.status, coalesce(j.worker, ''), coalesce(j.phase, ''), "
+      "coalesce(j.error, ''), s.name, j.attempts, j.resumes, j.progress, coalesce(j.heartbeat, 0), j.cost FROM jobs j "
+      "JOIN study_jobs sj ON sj.job_id = j.id JOIN studies s ON s.id = sj.study_id WHERE 1";
+  if (!status.empty()) sql += " AND j.status = ?";
+  if (!study.empty()) sql += " AND s.name = ?";
+  sql += " ORDER BY s.id, j.id";
+  Statement q = c_->prepare(sql);
+  int i = 1;
+  if (!status.empty()) q.bind(i++, status);
+  if (!study.empty()) q.bind(i++, study);
+  std::vector<JobInfo> out;
+  while (q.step())
+    out.push_back({q.integer(0), q.text(1), q.text(2), q.text(3), q.text(4), q.text(5), q.text(6), q.text(7),
+                   static_cast<int>(q.integer(8)), static_cast<int>(q.integer(9)), q.real(10), q.real(11), q.real(12)});
+  return out;
+}
+
+namespace {
+// Jobs matching an id ("17"), an identity prefix ("3fa2"), or "all" within the study.
+std::vector<std::int64_t> match_jobs(Connection& c, const std::string& job, const std::string& study, const char* statuses) {
+  std::string sql = "SELECT id FROM jobs j WHERE status IN (" + std::string(statuses) + ")";
+  const bool all = job == "all";
+  const bool numeric = !job.empty() && job.find_first_not_of("0123456789") == std::string::npos && job.size() < 10;
+  if (!all) sql += numeric ? " AND (id = ? OR identity LIKE ? || '%')" : " AND identity LIKE ? || '%'";
+  sql += study_filter(study, "j.id");
+  Statement q = c.prepare(sql);
+  int i = 1;
+  if (!all) {
+    if (numeric) q.bind(i++, static_cast<std::int64_t>(std::stoll(job)));
+    q.bind(i++, job);
+  }
+  if (!study.empty()) q.bind(i++, study);
+  std::vector<std::int64_t> ids;
+  while (q.step()) ids.push_back(q.integer(0));
+  return ids;
+}
+}  // namespace
+
+int Store::retry(const std::string& job, const std::string& study) {
+  Transaction tx(*c_);
+  const auto ids = match_jobs(*c_, job, study, "'failed', 'cancelled'");
+  for (std::int64_t id : ids)
+    c_->prepare("UPDATE jobs SET status = 'pending', attempts = 0, error = NULL WHERE id = ?").bind(1, id).run();
+  tx.commit();
+  return static_cast<int>(ids.size());
+}
+
+int Store::cancel(const std::string& job, const std::string& study) {
+  Transaction tx(*c_);
+  const auto ids = match_jobs(*c_, job, study, "'pending', 'running'");
+  for (std::int64_t id : ids) c_->prepare("UPDATE jobs SET status = 'cancelled' WHERE id = ?").bind(1, id).run();
+  tx.commit();
+  return static_cast<int>(ids.size());
+}
+
+double Store::pending_cost(const std::string& study) {
+  Statement q = c_->prepare("SELECT coalesce(sum(cost), 0) FROM jobs j WHERE status IN ('pending', 'running')" + study_filter(study, "j.id"));
+  if (!study.empty()) q.bind(1, study);
+  q.step();
+  return q.real(0);
+}
+
+}  // namespace db

@@ -1,0 +1,136 @@
+// The results store: one SQLite file (WAL mode, foreign keys on, versioned schema with
+// forward migrations) holding studies, jobs, results, series, snapshots, checkpoints and
+// settled beds, and the job claim protocol that lets any number of runner processes share
+// the file. Parameters are canonical JSON text and results are named numbers: nothing here
+// knows the engine.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "db/sqlite.hpp"
+
+namespace db {
+
+inline constexpr int kSchemaVersion = 1;
+
+// The documented schema: every table and column with its meaning (`regolith query --schema`).
+std::string schema_reference();
+
+struct NewJob {
+  std::string identity, params, label;
+  double cost = 0;
+};
+
+struct AddReport {
+  std::int64_t study_id = 0;
+  int added = 0, reused = 0;  // new jobs, and jobs that already existed (this or another study)
+  bool study_existed = false;
+};
+
+struct Claim {
+  std::int64_t id = 0;
+  std::string identity, params, label;
+  int attempts = 0;  // including this one
+  bool has_checkpoint = false;
+};
+
+struct SeriesRow {
+  double t, x, drawbar_pull, vertical, torque, torque_paper, sinkage, lug_sinkage, slip;
+};
+
+struct SnapshotRow {
+  double t = 0, wheel_x = 0, wheel_y = 0, wheel_angle = 0;
+  std::int64_t elements = 0, contacts = 0;
+  std::vector<std::uint8_t> element_data;  // float32 x, y, r, vx, vy per element
+  std::vector<std::uint8_t> contact_data;  // float32 x, y, fx, fy per contact
+};
+
+struct ResultRow {
+  std::vector<std::pair<std::string, double>> numbers;       // results columns
+  std::vector<std::pair<std::string, std::string>> texts;
+};
+
+struct StatusCount {
+  std::string status;
+  int jobs = 0;
+};
+
+struct JobInfo {
+  std::int64_t id = 0;
+  std::string identity, label, status, worker, phase, error, study;
+  int attempts = 0, resumes = 0;
+  double progress = 0, heartbeat = 0, cost = 0;
+};
+
+struct StudyInfo {
+  std::int64_t id = 0;
+  std::string name, description, fidelity, spec, created;
+  int jobs = 0, done = 0, failed = 0;
+};
+
+class Store {
+ public:
+  // Opens a store; with create, makes the file when it is absent. Refuses, without touching
+  // it, a file that is not SQLite or an SQLite file that is not a regolith store.
+  static Store open(const std::string& path, bool create);
+  Store(Store&&) noexcept;
+  ~Store();
+
+  Connection& connection() { return *c_; }
+
+  // Adds the study (or, when the name exists with the same spec, reuses it) and its jobs.
+  AddReport add_study(const std::string& name, const std::string& description, const std::string& fidelity,
+                      const std::string& spec, const std::vector<NewJob>& jobs);
+  std::vector<StudyInfo> studies();
+  std::optional<StudyInfo> study(const std::string& name);
+  // Removes the study; jobs no other study holds go with their results. Refuses while any of
+  // its jobs runs.
+  int remove_study(const std::string& name);
+
+  // One atomic transaction: requeues running jobs whose worker died on this host or stopped
+  // heartbeating for stale_after_s, then takes the pending job with the largest cost.
+  std::optional<Claim> claim(const std::string& worker, const std::string& study, double stale_after_s, int max_attempts);
+  void heartbeat(const std::string& worker);
+  // False when the job is no longer this worker's (requeued after a missed heartbeat).
+  bool save_checkpoint(std::int64_t job, const std::string& worker, const std::vector<std::uint8_t>& state,
+                       const std::string& phase, double progress);
+  std::optional<std::vector<std::uint8_t>> checkpoint(std::int64_t job);
+  void note_resume(std::int64_t job);
+  void set_progress(std::int64_t job, const std::string& worker, const std::string& phase, double progress);
+  // Results, series and snapshots in one transaction; the checkpoint goes. False when the
+  // job is no longer this worker's (nothing is written then).
+  bool finish(std::int64_t job, const std::string& worker, const ResultRow& result, const std::vector<SeriesRow>& series,
+              const std::vector<SnapshotRow>& snapshots);
+  // A failed attempt: back to pending while attempts < max_attempts, else failed. The reason is kept.
+  void fail(std::int64_t job, const std::string& worker, const std::string& error, int max_attempts);
+  // Back to pending without counting the attempt (a graceful stop); the checkpoint stays.
+  void release(std::int64_t job, const std::string& worker);
+
+  // Settled beds by key.
+  std::optional<std::vector<std::uint8_t>> bed(const std::string& key);
+  void put_bed(const std::string& key, const std::string& spec, const std::vector<std::uint8_t>& state, std::int64_t elements,
+               double seconds);
+
+  std::vector<StatusCount> counts(const std::string& study);
+  std::vector<JobInfo> jobs(const std::string& study, const std::string& status);
+  // job retry / cancel by id or identity prefix; returns the jobs changed.
+  int retry(const std::string& job, const std::string& study);
+  int cancel(const std::string& job, const std::string& study);
+  double pending_cost(const std::string& study);
+
+ private:
+  explicit Store(std::unique_ptr<Connection> c);
+  void migrate();
+  std::unique_ptr<Connection> c_;
+};
+
+// "host:pid" of this process.
+std::string this_worker();
+double now_seconds();
+
+}  // namespace db

@@ -1,0 +1,488 @@
+// `regolith run`: works through the store's pending jobs on all cores. Each job slot claims
+// a job atomically (so any number of runner processes share one store), builds or loads its
+// bed, runs the wheel test in its own oneTBB arena, checkpoints it at intervals, and writes
+// everything it measured in one transaction. SIGINT/SIGTERM checkpoint the running jobs and
+// put them back in the queue; a job resumed from a checkpoint ends with the same bits.
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstring>
+#include <future>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <tbb/global_control.h>
+
+#include "db/store.hpp"
+#include "dem/scenes/bed.hpp"
+#include "dem/scenes/wheel.hpp"
+#include "dem/world.hpp"
+#include "runner/cli.hpp"
+#include "runner/study.hpp"
+#include "runner/tbb_executor.hpp"
+#include "runner/wheel_job.hpp"
+
+namespace runner {
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+volatile std::sig_atomic_t g_stop = 0;
+extern "C" void on_signal(int) { g_stop = 1; }
+
+struct Stopped {};  // thrown out of long work when a signal asks the runner to stop
+
+struct RunOptions {
+  std::string db = "regolith.db", study;
+  int threads = 0, max_jobs = 0, max_attempts = 3;
+  double checkpoint_s = 60, stale_s = 120, log_s = 30;
+};
+
+// What the display shows of one job slot.
+struct SlotView {
+  bool busy = false;
+  std::string label, phase;
+  double progress = 0, rate = 0, cost = 0;
+  int threads = 0;
+};
+
+struct Shared {
+  const RunOptions* opt = nullptr;
+  std::string worker;
+  std::mutex m;
+  std::vector<SlotView> slots;
+  int threads_in_use = 0, claimed = 0, done = 0, failed = 0, stopped = 0;
+  double store_seconds = 0, job_seconds = 0;
+  std::vector<std::string> messages;  // failures, to print above the live lines
+  // Beds being built in this process, so two jobs of one setting build it once.
+  std::map<std::string, std::shared_future<std::shared_ptr<const dem::scenes::Bed>>> beds;
+};
+
+class Timer {
+ public:
+  explicit Timer(double& sink) : sink_(sink), t0_(clock_type::now()) {}
+  ~Timer() { sink_ += std::chrono::duration<double>(clock_type::now() - t0_).count(); }
+
+ private:
+  double& sink_;
+  clock_type::time_point t0_;
+};
+
+std::vector<std::uint8_t> floats(std::initializer_list<const std::vector<float>*> cols) {
+  const std::size_t n = (*cols.begin())->size();
+  std::vector<std::uint8_t> out(n * cols.size() * sizeof(float));
+  std::size_t at = 0;
+  for (std::size_t e = 0; e < n; ++e)
+    for (const auto* c : cols) {
+      std::memcpy(out.data() + at, &(*c)[e], sizeof(float));
+      at += sizeof(float);
+    }
+  return out;
+}
+
+db::ResultRow result_row(const dem::scenes::WheelResult& r, const std::string& bed_key, double bed_seconds, double wall,
+                         double rate) {
+  db::ResultRow row;
+  auto& n = row.numbers;
+  n = {{"load_N", r.load},
+       {"static_sinkage_m", r.static_sinkage},
+       {"static_lug_sinkage_m", r.static_lug_sinkage},
+       {"static_vertical_N", r.static_vertical},
+       {"surface_y_m", r.surface_y}};
+  const std::pair<const char*, const dem::scenes::SteadyStats*> stats[] = {
+      {"drawbar_pull_N", &r.drawbar_pull}, {"torque_Nm", &r.torque}, {"torque_paper_Nm", &r.torque_paper},
+      {"vertical_N", &r.vertical},         {"sinkage_m", &r.sinkage}, {"lug_sinkage_m", &r.lug_sinkage}};
+  for (const auto& [name, s] : stats) {
+    n.emplace_back(std::string(name) + "_mean", s->mean);
+    n.emplace_back(std::string(name) + "_sd", s->sd);
+    n.emplace_back(std::string(name) + "_se", s->se);
+  }
+  n.insert(n.end(), {{"window_samples", static_cast<double>(r.drawbar_pull.samples)},
+                     {"dp_over_w", r.dp_over_w},
+                     {"t_over_wr", r.t_over_wr},
+                     {"actual_slip", r.slip},
+                     {"rim_speed_m_s", r.rim_speed},
+                     {"forward_speed_m_s", r.forward_speed},
+                     {"charge_ratio_max", r.charge_ratio_max},
+                     {"charge_ratio_mean", r.charge_ratio_mean},
+                     {"gravity_m_s2", r.gravity},
+                     {"dt_s", r.dt},
+                     {"elements", static_cast<double>(r.elements)},
+                     {"resettle_steps", static_cast<double>(r.resettle_steps)},
+                     {"lower_steps", static_cast<double>(r.lower_steps)},
+                     {"sink_steps", static_cast<double>(r.sink_steps)},
+                     {"drive_steps", static_cast<double>(r.drive_steps)},
+                     {"bed_seconds", bed_seconds},
+                     {"wall_seconds", wall},
+                     {"element_steps_per_s", rate}});
+  row.texts = {{"bed_key", bed_key},
+               {"engine_version", "regolith 0.1.0, physics " + std::to_string(dem::kPhysicsVersion)}};
+  return row;
+}
+
+class Slot {
+ public:
+  Slot(Shared& sh, int index) : sh_(sh), index_(index), store_(db::Store::open(sh.opt->db, false)) {}
+
+  void loop() {
+    while (!g_stop) {
+      std::optional<db::Claim> c;
+      int threads = 1;
+      {
+        std::lock_guard lock(sh_.m);
+        if (sh_.opt->max_jobs > 0 && sh_.claimed >= sh_.opt->max_jobs) return;
+        {
+          Timer t(sh_.store_seconds);
+          c = store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts);
+        }
+        if (!c) return;
+        ++sh_.claimed;
+        // Spare threads go inside the engine when fewer jobs than slots remain.
+        int idle = 0;
+        for (const SlotView& v : sh_.slots) idle += v.busy ? 0 : 1;
+        const auto counts = store_.counts(sh_.opt->study);
+        int pending = 1;
+        for (const auto& k : counts) pending += k.status == "pending" ? k.jobs : 0;
+        const int free = static_cast<int>(sh_.slots.size()) - sh_.threads_in_use;
+        threads = std::max(1, free / std::max(1, std::min(pending, idle)));
+        sh_.threads_in_use += threads;
+        SlotView& v = sh_.slots[static_cast<std::size_t>(index_)];
+        v = SlotView{true, c->label.empty() ? "job " + std::to_string(c->id) : c->label, "start", 0, 0, 0, threads};
+      }
+      run_job(*c, threads);
+      std::lock_guard lock(sh_.m);
+      sh_.threads_in_use -= threads;
+      sh_.slots[static_cast<std::size_t>(index_)].busy = false;
+    }
+  }
+
+ private:
+  void show(const std::string& phase, double progress, double rate) {
+    std::lock_guard lock(sh_.m);
+    SlotView& v = sh_.slots[static_cast<std::size_t>(index_)];
+    v.phase = phase, v.progress = progress, v.rate = rate;
+  }
+
+  std::shared_ptr<const dem::scenes::Bed> bed_for(const dem::scenes::BedSpec& spec, TbbExecutor& ex, double& seconds) {
+    const std::string key = dem::scenes::bed_key(spec);
+    std::promise<std::shared_ptr<const dem::scenes::Bed>> mine;
+    std::shared_future<std::shared_ptr<const dem::scenes::Bed>> wait;
+    bool build = false;
+    {
+      std::lock_guard lock(sh_.m);
+      auto it = sh_.beds.find(key);
+      if (it == sh_.beds.end()) {
+        wait = mine.get_future().share();
+        sh_.beds.emplace(key, wait);
+        build = true;
+      } else {
+        wait = it->second;
+      }
+    }
+    if (!build) {
+      show("bed wait", 0, 0);
+      return wait.get();
+    }
+    try {
+      std::optional<std::vector<std::uint8_t>> stored;
+      {
+        Timer t(sh_.store_seconds);
+        stored = store_.bed(key);
+      }
+      std::shared_ptr<const dem::scenes::Bed> bed;
+      if (stored) {
+        auto b = std::make_shared<dem::scenes::Bed>(dem::scenes::Bed::load(*stored));
+        if (b->key == key) bed = b;
+      }
+      if (!bed) {
+        const auto t0 = clock_type::now();
+        auto b = std::make_shared<dem::scenes::Bed>(dem::scenes::generate_bed(spec, &ex, [&](const char* phase, double x) {
+          if (g_stop) throw Stopped{};
+          show(std::string("bed ") + phase, x, 0);
+        }));
+        if (!b->stats.settled)
+          throw std::runtime_error("the bed did not settle in " + std::to_string(b->stats.settle_steps) + " steps");
+        seconds = std::chrono::duration<double>(clock_type::now() - t0).count();
+        Timer t(sh_.store_seconds);
+        store_.put_bed(key, dem::scenes::bed_canonical(spec), b->save(), b->stats.elements, seconds);
+        bed = b;
+      }
+      mine.set_value(bed);
+      return bed;
+    } catch (...) {
+      // Jobs waiting for this bed see the same failure; the next claim builds it afresh.
+      mine.set_exception(std::current_exception());
+      std::lock_guard lock(sh_.m);
+      sh_.beds.erase(key);
+      throw;
+    }
+  }
+
+  void run_job(const db::Claim& c, int threads) {
+    const auto t0 = clock_type::now();
+    try {
+      const WheelSetup setup = resolve(inputs_from_params(c.params));
+      TbbExecutor ex(threads);
+      std::unique_ptr<dem::scenes::WheelTest> test;
+      double bed_seconds = 0;
+      std::string bed_key = dem::scenes::bed_key(setup.bed);
+      if (c.has_checkpoint) {
+        std::optional<std::vector<std::uint8_t>> bytes;
+        {
+          Timer t(sh_.store_seconds);
+          bytes = store_.checkpoint(c.id);
+        }
+        if (bytes) {
+          try {
+            test = std::make_unique<dem::scenes::WheelTest>(setup.test, setup.bed, *bytes, &ex);
+            store_.note_resume(c.id);
+          } catch (const std::runtime_error& e) {
+            note("job " + std::to_string(c.id) + ": its checkpoint is unreadable (" + e.what() + "); starting afresh");
+          }
+        }
+      }
+      if (!test) {
+        const auto bed = bed_for(setup.bed, ex, bed_seconds);
+        show("place", 0, 0);
+        test = std::make_unique<dem::scenes::WheelTest>(setup.test, *bed, setup.bed, &ex);
+      }
+      auto last_checkpoint = clock_type::now(), last_progress = clock_type::now();
+      const double elements = static_cast<double>(test->world().element_count());
+      std::int64_t steps = 0;
+      const auto run_start = clock_type::now();
+      while (!test->advance(200)) {
+        steps += 200;
+        const auto now = clock_type::now();
+        const double rate = elements * static_cast<double>(steps) / std::chrono::duration<double>(now - run_start).count();
+        show(dem::scenes::to_string(test->phase()), test->progress(), rate);
+        if (g_stop) {
+          Timer t(sh_.store_seconds);
+          store_.save_checkpoint(c.id, sh_.worker, test->save(), dem::scenes::to_string(test->phase()), test->progress());
+          store_.release(c.id, sh_.worker);
+          std::lock_guard lock(sh_.m);
+          ++sh_.stopped;
+          return;
+        }
+        if (std::chrono::duration<double>(now - last_checkpoint).count() >= sh_.opt->checkpoint_s) {
+          Timer t(sh_.store_seconds);
+          if (!store_.save_checkpoint(c.id, sh_.worker, test->save(), dem::scenes::to_string(test->phase()), test->progress())) {
+            note("job " + std::to_string(c.id) + " was taken from this runner (cancelled, or requeued after a missed heartbeat)");
+            return;
+          }
+          last_checkpoint = clock_type::now();
+        } else if (std::chrono::duration<double>(now - last_progress).count() >= 5) {
+          Timer t(sh_.store_seconds);
+          store_.set_progress(c.id, sh_.worker, dem::scenes::to_string(test->phase()), test->progress());
+          last_progress = now;
+        }
+      }
+      const dem::scenes::WheelResult& r = test->result();
+      const double wall = std::chrono::duration<double>(clock_type::now() - t0).count();
+      const double run_s = std::chrono::duration<double>(clock_type::now() - run_start).count();
+      const double rate = run_s > 0 ? elements * static_cast<double>(steps) / run_s : 0;
+      std::vector<db::SeriesRow> series;
+      for (const auto& s : r.series)
+        series.push_back({s.t, s.x, s.drawbar_pull, s.vertical, s.torque, s.torque_paper, s.sinkage, s.lug_sinkage, s.slip});
+      std::vector<db::SnapshotRow> snaps;
+      for (const auto& s : r.snapshots) {
+        db::SnapshotRow row{s.t, s.wheel_x, s.wheel_y, s.wheel_angle, static_cast<std::int64_t>(s.x.size()),
+                            static_cast<std::int64_t>(s.cx.size()), {}, {}};
+        row.element_data = floats({&s.x, &s.y, &s.r, &s.vx, &s.vy});
+        if (!s.cx.empty()) row.contact_data = floats({&s.cx, &s.cy, &s.cfx, &s.cfy});
+        snaps.push_back(std::move(row));
+      }
+      bool stored = false;
+      {
+        Timer t(sh_.store_seconds);
+        stored = store_.finish(c.id, sh_.worker, result_row(r, bed_key, bed_seconds, wall, rate), series, snaps);
+      }
+      std::lock_guard lock(sh_.m);
+      if (stored) ++sh_.done;
+      sh_.job_seconds += wall;
+    } catch (const Stopped&) {
+      store_.release(c.id, sh_.worker);
+      std::lock_guard lock(sh_.m);
+      ++sh_.stopped;
+    } catch (const std::exception& e) {
+      note("job " + std::to_string(c.id) + " (" + c.label + ") failed on attempt " + std::to_string(c.attempts) + ": " + e.what());
+      try {
+        store_.fail(c.id, sh_.worker, e.what(), sh_.opt->max_attempts);
+      } catch (const std::exception& e2) {
+        note(std::string("could not record the failure: ") + e2.what());
+      }
+      std::lock_guard lock(sh_.m);
+      ++sh_.failed;
+    }
+  }
+
+  void note(const std::string& m) {
+    std::lock_guard lock(sh_.m);
+    sh_.messages.push_back(m);
+  }
+
+  Shared& sh_;
+  int index_;
+  db::Store store_;
+};
+
+std::string duration(double s) {
+  char b[32];
+  if (s < 90) std::snprintf(b, sizeof b, "%.0f s", s);
+  else if (s < 5400) std::snprintf(b, sizeof b, "%.0f min", s / 60);
+  else std::snprintf(b, sizeof b, "%.1f h", s / 3600);
+  return b;
+}
+
+void run_jobs(const RunOptions& o) {
+  if (o.threads < 0) throw std::invalid_argument("--threads = " + std::to_string(o.threads) + " must be >= 0 (0 = all cores)");
+  if (!(o.checkpoint_s > 0)) throw std::invalid_argument("--checkpoint-s must be > 0");
+  if (!(o.stale_s > 0)) throw std::invalid_argument("--stale-s must be > 0");
+  if (o.max_attempts < 1) throw std::invalid_argument("--max-attempts must be >= 1");
+  db::Store store = db::Store::open(o.db, false);
+  if (!o.study.empty() && !store.study(o.study))
+    throw std::invalid_argument("no study named '" + o.study + "' in " + o.db + " (regolith study list shows them)");
+  const int n = o.threads > 0 ? o.threads : default_threads();
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(n));
+
+  Shared sh;
+  sh.opt = &o;
+  sh.worker = db::this_worker();
+  sh.slots.resize(static_cast<std::size_t>(n));
+  int total = 0, done_before = 0;
+  for (const auto& c : store.counts(o.study)) {
+    if (c.status != "cancelled" && c.status != "failed") total += c.jobs;
+    if (c.status == "done") done_before = c.jobs;
+  }
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  std::atomic<int> active{n};
+  std::vector<std::thread> threads;
+  for (int s = 0; s < n; ++s)
+    threads.emplace_back([&, s] {
+      try {
+        Slot slot(sh, s);
+        slot.loop();
+      } catch (const std::exception& e) {
+        std::lock_guard lock(sh.m);
+        sh.messages.push_back(std::string("job slot stopped: ") + e.what());
+      }
+      --active;
+    });
+
+  const bool tty = isatty(fileno(stderr)) != 0;
+  const auto start = clock_type::now();
+  auto last_beat = start, last_log = start;
+  int drawn = 0;
+  bool told_stop = false;
+  const auto draw = [&](bool final) {
+    std::lock_guard lock(sh.m);
+    const double elapsed = std::chrono::duration<double>(clock_type::now() - start).count();
+    double rate = 0, running_cost = 0;
+    int running = 0;
+    for (const SlotView& v : sh.slots)
+      if (v.busy) rate += v.rate, running_cost += v.progress, ++running;
+    // ETA from finished jobs' pace: remaining jobs times the mean time per job so far.
+    const int finished = sh.done + sh.failed;
+    const int remaining = total - done_before - finished;
+    std::string eta = "-";
+    if (finished > 0 && remaining > 0) eta = duration(elapsed / (finished + running_cost) * (remaining - running_cost));
+    char totals[256];
+    std::snprintf(totals, sizeof totals, "jobs %d/%d done, %d failed, %d running, ETA %s, %.3g element-steps/s, %s elapsed",
+                  done_before + sh.done, total, sh.failed, running, eta.c_str(), rate, duration(elapsed).c_str());
+    if (tty) {
+      for (int k = 0; k < drawn; ++k) std::fprintf(stderr, "\033[1A\033[2K");
+      drawn = 0;
+      for (const std::string& m : sh.messages) std::fprintf(stderr, "%s\n", m.c_str());
+      sh.messages.clear();
+      if (!final)
+        for (std::size_t k = 0; k < sh.slots.size(); ++k) {
+          const SlotView& v = sh.slots[k];
+          if (!v.busy) continue;
+          std::fprintf(stderr, "  [%zu] %-40.40s %-10s %5.1f %%  %.3g el-steps/s  (%d thread%s)\n", k + 1, v.label.c_str(),
+                       v.phase.c_str(), 100 * v.progress, v.rate, v.threads, v.threads == 1 ? "" : "s");
+          ++drawn;
+        }
+      std::fprintf(stderr, "%s\n", totals);
+      ++drawn;
+      if (final) drawn = 0;
+    } else {
+      for (const std::string& m : sh.messages) std::fprintf(stderr, "regolith run: %s\n", m.c_str());
+      sh.messages.clear();
+      std::fprintf(stderr, "regolith run: %s\n", totals);
+    }
+    std::fflush(stderr);
+  };
+  while (active > 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    const auto now = clock_type::now();
+    if (g_stop && !told_stop) {
+      told_stop = true;
+      std::lock_guard lock(sh.m);
+      sh.messages.push_back("stopping: running jobs checkpoint and go back to the queue (a second signal kills at once)");
+      std::signal(SIGINT, SIG_DFL);
+      std::signal(SIGTERM, SIG_DFL);
+    }
+    if (std::chrono::duration<double>(now - last_beat).count() >= 5) {
+      try {
+        store.heartbeat(sh.worker);
+      } catch (const std::exception& e) {
+        std::lock_guard lock(sh.m);
+        sh.messages.push_back(std::string("heartbeat failed: ") + e.what());
+      }
+      last_beat = now;
+    }
+    if (tty ? true : std::chrono::duration<double>(now - last_log).count() >= o.log_s) {
+      if (tty) {
+        static auto last_draw = now;
+        if (std::chrono::duration<double>(now - last_draw).count() < 0.5 && !told_stop) continue;
+        last_draw = now;
+      }
+      draw(false);
+      last_log = now;
+    }
+  }
+  for (std::thread& t : threads) t.join();
+  draw(true);
+  const double overhead = sh.job_seconds > 0 ? 100 * sh.store_seconds / sh.job_seconds : 0;
+  std::fprintf(stderr, "regolith run: %d done, %d failed, %d stopped and queued again; store time %.2f s of %.1f s job time (%.2f %%)\n",
+               sh.done, sh.failed, sh.stopped, sh.store_seconds, sh.job_seconds, overhead);
+  if (g_stop) g_exit_code = 130;
+  else if (sh.failed > 0) g_exit_code = 1;
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app) {
+  auto o = std::make_shared<RunOptions>();
+  CLI::App* cmd = app.add_subcommand(
+      "run",
+      "Work through the pending jobs of the store, longest first, one job per thread; when fewer jobs than\n"
+      "threads remain, the spare threads go inside the engine. Several runners may share one store: a job is\n"
+      "claimed in one transaction and runs once. Running jobs checkpoint every --checkpoint-s seconds; Ctrl-C\n"
+      "(SIGINT) or SIGTERM checkpoints them and puts them back in the queue, and the next run resumes them to\n"
+      "the same bits. A job whose runner died (on this host, or no heartbeat for --stale-s) is requeued.");
+  cmd->add_option("--db", o->db, "the store, an SQLite file")->capture_default_str();
+  cmd->add_option("--study", o->study, "only this study's jobs");
+  cmd->add_option("--threads", o->threads, "threads in all (0 = all cores)")->capture_default_str();
+  cmd->add_option("--max-jobs", o->max_jobs, "claim at most this many jobs, then stop (0 = no limit)")->capture_default_str();
+  cmd->add_option("--checkpoint-s", o->checkpoint_s, "seconds between checkpoints of a running job")->capture_default_str();
+  cmd->add_option("--stale-s", o->stale_s, "requeue a running job whose worker has not heartbeated for this long, s")
+      ->capture_default_str();
+  cmd->add_option("--max-attempts", o->max_attempts, "a job that fails this many times is marked failed")->capture_default_str();
+  cmd->add_option("--log-s", o->log_s, "seconds between progress lines when stderr is not a terminal")->capture_default_str();
+  cmd->callback([o] { run_jobs(*o); });
+}
+
+}  // namespace runner

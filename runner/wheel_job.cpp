@@ -1,0 +1,79 @@
+#include "runner/wheel_job.hpp"
+
+#include <cstdlib>
+#include <stdexcept>
+
+#include "dem/text.hpp"
+#include "runner/fidelity.hpp"
+
+namespace runner {
+
+void apply_fidelity(WheelInputs& in) {
+  const Fidelity& f = fidelity(in.fidelity);
+  if (!(in.stiffness_scale > 0)) in.stiffness_scale = f.stiffness_scale;
+  if (!(in.speed_scale > 0)) in.speed_scale = f.speed_scale;
+  if (!(in.travel > 0)) in.travel = f.travel;
+  if (!(in.depth > 0)) in.depth = f.depth;
+  if (!(in.size_scale > 0)) in.size_scale = f.size_scale;
+  if (in.bed_gravity < 0) in.bed_gravity = in.gravity;
+  if (in.load_gravity < 0) in.load_gravity = in.gravity;
+  if (in.wheel_friction < 0) in.wheel_friction = in.bed.friction;
+}
+
+WheelSetup resolve(WheelInputs in) {
+  using dem::num;
+  apply_fidelity(in);
+  if (!(in.gravity >= 0)) throw std::invalid_argument("gravity = " + num(in.gravity) + " m/s^2 must be >= 0");
+  if (!(in.bed_gravity >= 0)) throw std::invalid_argument("bed_gravity = " + num(in.bed_gravity) + " m/s^2 must be >= 0");
+  if (!(in.load_gravity > 0)) throw std::invalid_argument("load_gravity = " + num(in.load_gravity) + " m/s^2 must be > 0");
+  if (!(in.rpm > 0)) throw std::invalid_argument("rpm = " + num(in.rpm) + " must be > 0");
+  if (in.geometry != "exact" && in.geometry != "clump")
+    throw std::invalid_argument("geometry = '" + in.geometry + "' must be exact or clump");
+  WheelSetup s;
+  dem::scenes::WheelTestSpec& t = s.test;
+  t = in.test;
+  t.speed_scale = in.speed_scale;
+  t.travel = in.travel;
+  t.omega = in.rpm * 2 * M_PI / 60;
+  t.gravity = in.gravity;
+  t.load_gravity = in.load_gravity;
+  t.wheel.geometry = in.geometry == "clump" ? dem::scenes::WheelGeometry::clump : dem::scenes::WheelGeometry::exact;
+  if (t.slip < 0 && !in.braking)
+    throw std::invalid_argument("slip = " + num(t.slip) + " is braking (the wheel pushed faster than it turns): "
+                                "allowed 0 <= slip <= 1, or set braking = true for -1 <= slip < 0");
+  BedOptions b = in.bed;
+  b.depth = in.depth;
+  b.size_scale = in.size_scale;
+  b.kn *= in.stiffness_scale;
+  b.ks *= in.stiffness_scale;
+  b.length = dem::scenes::required_bed_length(t);
+  s.bed = bed_spec(b, in.bed_gravity);
+  s.bed.headroom = 2 * t.wheel.outer_radius() + 0.02;
+  s.bed.charge.scale = in.charge_scale;
+  s.bed.charge.field = in.field;
+  s.bed.charge.subsolar_angle_deg = in.subsolar_angle;
+  s.bed.charge.coulomb = in.coulomb;
+  s.bed.charge.debye_length = in.debye_length;
+  s.bed.charge.cutoff = in.coulomb_cutoff;
+  dem::validate(s.bed.charge);
+  if (t.wheel.lugs > 0 && s.bed.depth <= t.wheel.lug_height)
+    throw std::invalid_argument("depth = " + num(s.bed.depth) + " m is not deeper than lug_height = " + num(t.wheel.lug_height) +
+                                " m: the lugs would reach the floor of the bin");
+  t.wheel.material = s.bed.grain;
+  t.wheel.material.name = "wheel";
+  t.wheel.material.boundary = true;
+  t.wheel.material.rolling = dem::RollingModel::none;
+  t.wheel.material.rolling_friction = 0;
+  t.wheel.material.friction = in.wheel_friction;
+  dem::scenes::validate(t);
+  return s;
+}
+
+std::string default_bed_cache() {
+  if (const char* c = std::getenv("REGOLITH_CACHE")) return std::string(c) + "/beds";
+  if (const char* x = std::getenv("XDG_CACHE_HOME")) return std::string(x) + "/regolith/beds";
+  if (const char* h = std::getenv("HOME")) return std::string(h) + "/.cache/regolith/beds";
+  return ".regolith-cache/beds";
+}
+
+}  // namespace runner
