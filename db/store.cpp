@@ -97,7 +97,7 @@ const std::vector<Table>& tables() {
          "pending, running, done, failed or cancelled"},
         {"attempts", "INTEGER NOT NULL DEFAULT 0", "claims that did not end in a graceful stop"},
         {"resumes", "INTEGER NOT NULL DEFAULT 0", "times the job continued from a checkpoint"},
-        {"worker", "TEXT", "host:pid running it"},
+        {"worker", "TEXT", "host:pid running it (or that ran it, once done)"},
         {"heartbeat", "REAL", "unix time of the worker's last sign of life"},
         {"started", "REAL", "unix time of the last claim"},
         {"finished", "REAL", "unix time it finished"},
@@ -494,7 +494,7 @@ bool Store::finish(std::int64_t job, const std::string& worker, const ResultRow&
     sn.run();
     sn.reset();
   }
-  c_->prepare("UPDATE jobs SET status = 'done', worker = NULL, finished = ?, phase = 'done', progress = 1, error = NULL WHERE id = ?")
+  c_->prepare("UPDATE jobs SET status = 'done', finished = ?, phase = 'done', progress = 1, error = NULL WHERE id = ?")
       .bind_all(now_seconds(), job)
       .run();
   tx.commit();

@@ -280,9 +280,9 @@ void add_query_command(CLI::App& app) {
       return;
     }
     if (o->sql.empty()) throw std::invalid_argument("query: give the SQL to run (or --schema)");
-    {
-      db::Store check = db::Store::open(o->db, false);  // refuses foreign and damaged files untouched
-    }
+    // The store is opened first (that refuses foreign and damaged files untouched) and closed
+    // last, so its connection, not the read-only one, tidies the WAL files away.
+    db::Store keeper = db::Store::open(o->db, false);
     db::Connection c(o->db, db::Connection::Mode::read_only);
     Guard guard;
     sqlite3_set_authorizer(c.handle(), authorise, &guard);

@@ -19,6 +19,8 @@ regolith_test(dem_tests
 
 regolith_test(runner_tests
   runner/cli_test.cpp
+  runner/study_test.cpp
+  runner/store_test.cpp
 )
-target_compile_definitions(runner_tests PRIVATE REGOLITH_BIN="$<TARGET_FILE:regolith>")
+target_compile_definitions(runner_tests PRIVATE REGOLITH_BIN="$<TARGET_FILE:regolith>" REGOLITH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(runner_tests regolith)

@@ -7,27 +7,12 @@
 #include <string>
 
 #include "runner/json.hpp"
+#include "tests/runner/process.hpp"
 
 namespace {
 
-struct Result {
-  int code = -1;
-  std::string out;
-};
-
-// Runs the executable; with_stderr folds its messages into out.
-Result run(const std::string& args, bool with_stderr = false) {
-  const std::string cmd = std::string(REGOLITH_BIN) + " " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
-  Result r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using test_process::Result;
+using test_process::run;
 
 TEST(Cli, HelpTeachesTheCommands) {
   const Result r = run("--help");

@@ -1,0 +1,212 @@
+// The store and the runner end to end, through the executable on temporary databases:
+// queue, run, re-add, stop gracefully, kill -9, resume to the same bits, two runners on one
+// file, bad study files and foreign files left untouched, read-only queries.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "tests/runner/process.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using test_process::run;
+
+const std::string kTiny = std::string(REGOLITH_SOURCE_DIR) + "/studies/tiny.toml";
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("regolith-test-" + std::to_string(getpid()) + "-" +
+                                        std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  std::string operator/(const std::string& name) const { return (path / name).string(); }
+};
+
+std::string bytes_of(const std::string& file) {
+  std::ifstream f(file, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// A digest of the store's files (main, WAL, shared memory), missing ones counted as absent.
+std::string store_bytes(const std::string& db) {
+  std::string all;
+  for (const char* ext : {"", "-wal", "-shm"})
+    all += std::string(ext) + ":" + (fs::exists(db + ext) ? std::to_string(std::hash<std::string>{}(bytes_of(db + ext))) : "absent") + " ";
+  return all;
+}
+
+std::string query(const std::string& db, const std::string& sql) {
+  const auto r = run("query \"" + sql + "\" --format csv --db " + db);
+  EXPECT_EQ(r.code, 0) << sql;
+  return r.out;
+}
+
+// Every stored figure of every job except the timings, in identity order.
+std::string results_without_timings(const std::string& db) {
+  return query(db,
+               "SELECT j.identity, r.static_sinkage_m, r.static_vertical_N, r.drawbar_pull_N_mean, r.drawbar_pull_N_se, "
+               "r.torque_Nm_mean, r.torque_Nm_sd, r.vertical_N_mean, r.sinkage_m_mean, r.lug_sinkage_m_se, r.dp_over_w, "
+               "r.t_over_wr, r.actual_slip, r.elements, r.sink_steps, r.drive_steps, r.bed_key FROM results r "
+               "JOIN jobs j ON j.id = r.job_id ORDER BY j.identity") +
+         query(db, "SELECT j.identity, s.* FROM series s JOIN jobs j ON j.id = s.job_id ORDER BY j.identity, s.idx") +
+         query(db, "SELECT j.identity, s.idx, s.t_s, s.wheel_x_m, hex(s.element_data), hex(s.contact_data) FROM snapshots s "
+                   "JOIN jobs j ON j.id = s.job_id ORDER BY j.identity, s.idx");
+}
+
+int number(const std::string& csv) {  // the single value of a one-cell query
+  const auto nl = csv.find('\n');
+  return std::stoi(csv.substr(nl + 1));
+}
+
+bool wait_for(const std::string& db, const std::string& sql, int at_least, double seconds) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    const auto r = run("query \"" + sql + "\" --format csv --db " + db);
+    if (r.code == 0 && number(r.out) >= at_least) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return false;
+}
+
+TEST(Store, QueueRunStopKillResumeToTheSameBits) {
+  TempDir dir;
+  const std::string ref = dir / "ref.db", db = dir / "resumed.db";
+  auto r = run("study add " + kTiny + " --db " + ref);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("6 jobs, 6 new, 0 reused"), std::string::npos) << r.out;
+  r = run("run --threads 2 --db " + ref, true);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(number(query(ref, "SELECT count(*) FROM results")), 6);
+  EXPECT_EQ(number(query(ref, "SELECT count(*) FROM series")), 6 * 50);
+  r = run("study add " + kTiny + " --db " + ref);
+  EXPECT_NE(r.out.find("0 new, 6 reused"), std::string::npos) << r.out;
+
+  // The same study, stopped with SIGINT after a checkpoint, then killed with SIGKILL after
+  // another, then run to the end.
+  ASSERT_EQ(run("study add " + kTiny + " --db " + db).code, 0);
+  const std::string runner = "run --threads 1 --checkpoint-s 0.3 --db " + db;
+  pid_t pid = test_process::start(runner);
+  ASSERT_TRUE(wait_for(db, "SELECT count(*) FROM checkpoints", 1, 60));
+  kill(pid, SIGINT);
+  EXPECT_EQ(test_process::wait(pid), 130);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs WHERE status = 'running'")), 0);
+  // A graceful stop costs no attempt.
+  EXPECT_EQ(number(query(db, "SELECT coalesce(sum(attempts), 0) FROM jobs WHERE status = 'pending'")), 0);
+  pid = test_process::start(runner);
+  ASSERT_TRUE(wait_for(db, "SELECT count(*) FROM jobs WHERE resumes > 0", 1, 60));
+  ASSERT_TRUE(wait_for(db, "SELECT count(*) FROM checkpoints c JOIN jobs j ON j.id = c.job_id WHERE j.status = 'running'", 1, 60));
+  kill(pid, SIGKILL);
+  EXPECT_EQ(test_process::wait(pid), 128 + SIGKILL);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs WHERE status = 'running'")), 1);
+  r = run("run --threads 2 --db " + db, true);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs WHERE status = 'done'")), 6);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM results")), 6);
+  EXPECT_GE(number(query(db, "SELECT sum(resumes) FROM jobs")), 2);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM checkpoints")), 0);
+  EXPECT_EQ(results_without_timings(db), results_without_timings(ref));
+}
+
+TEST(Store, TwoRunnersRunEachJobOnce) {
+  TempDir dir;
+  const std::string db = dir / "shared.db";
+  ASSERT_EQ(run("study add " + kTiny + " --db " + db).code, 0);
+  const pid_t a = test_process::start("run --threads 1 --db " + db);
+  const pid_t b = test_process::start("run --threads 1 --db " + db);
+  EXPECT_EQ(test_process::wait(a), 0);
+  EXPECT_EQ(test_process::wait(b), 0);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM results")), 6);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs WHERE status = 'done' AND attempts = 1")), 6);
+  // Both runners worked: the claims interleaved.
+  EXPECT_EQ(number(query(db, "SELECT count(DISTINCT worker) FROM jobs")), 2);
+  const auto s = run("status --db " + db);
+  EXPECT_NE(s.out.find("done 6"), std::string::npos) << s.out;
+}
+
+TEST(Store, BadStudyFilesChangeNothing) {
+  TempDir dir;
+  const std::string db = dir / "s.db";
+  ASSERT_EQ(run("study add " + kTiny + " --db " + db).code, 0);
+  const std::string before = store_bytes(db);
+  const std::string tiny = bytes_of(kTiny);
+  const std::vector<std::pair<std::string, std::string>> bad{
+      {"[study]\nname = \"b\"\n[run\n", "TOML syntax"},
+      {"[study]\nname = \"b\"\n[wheel]\nlug_hieght = 0.01\n", "did you mean 'lug_height'"},
+      {"[study]\nname = \"b\"\n[environment]\ngravity = -1\n", "environment.gravity = -1 is out of range"},
+      {"[study]\nname = \"b\"\n[sweep]\nslip = [0.5, 1.5]\n", "sweep.slip = 1.5"},
+      {"[study]\nname = \"b\"\n[terrain]\ndepth = 0.01\n", "lug_height"},
+  };
+  for (const auto& [text, says] : bad) {
+    const std::string file = dir / "bad.toml";
+    std::ofstream(file) << text;
+    const auto r = run("study add " + file + " --db " + db, true);
+    EXPECT_NE(r.code, 0) << text;
+    EXPECT_NE(r.out.find(says), std::string::npos) << r.out;
+    EXPECT_EQ(store_bytes(db), before) << text;
+  }
+  // A missing store is not created by a bad file either.
+  const std::string fresh = dir / "fresh.db";
+  EXPECT_NE(run("study add " + dir / "bad.toml" + " --db " + fresh).code, 0);
+  EXPECT_FALSE(fs::exists(fresh));
+}
+
+TEST(Store, ForeignAndDamagedFilesAreRefusedUntouched) {
+  TempDir dir;
+  const std::string text = dir / "notes.db";
+  std::ofstream(text) << "these are my notes, not a database\n";
+  const std::string damaged = dir / "damaged.db";
+  {
+    std::ofstream f(damaged, std::ios::binary);
+    f.write("SQLite format 3", 16);
+    f << std::string(4000, '\x7f');
+  }
+  for (const std::string& file : {text, damaged}) {
+    const std::string before = bytes_of(file);
+    for (const std::string& cmd : {"study add " + kTiny, std::string("status"), std::string("run"),
+                                   std::string("query \"SELECT 1\"")}) {
+      const auto r = run(cmd + " --db " + file, true);
+      EXPECT_NE(r.code, 0) << cmd;
+      EXPECT_NE(r.out.find("is not a regolith database"), std::string::npos) << cmd << ": " << r.out;
+      EXPECT_TRUE(bytes_of(file) == before) << cmd;
+      EXPECT_FALSE(fs::exists(file + "-wal"));
+    }
+  }
+  const auto missing = run("status --db " + dir / "missing.db", true);
+  EXPECT_NE(missing.code, 0);
+  EXPECT_NE(missing.out.find("no database at"), std::string::npos) << missing.out;
+}
+
+TEST(Store, QueryIsReadOnly) {
+  TempDir dir;
+  const std::string db = dir / "q.db";
+  ASSERT_EQ(run("study add " + kTiny + " --db " + db).code, 0);
+  const std::string before = store_bytes(db);
+  for (const std::string sql :
+       {"INSERT INTO studies(name, spec, created) VALUES ('x', '', '')", "UPDATE jobs SET status = 'done'", "DELETE FROM jobs",
+        "ATTACH DATABASE 'other.db' AS o", "PRAGMA user_version = 7", "PRAGMA journal_mode = DELETE", "DROP TABLE jobs",
+        "SELECT 1; DELETE FROM jobs", "CREATE TABLE t(x)"}) {
+    const auto r = run("query \"" + sql + "\" --db " + db, true);
+    EXPECT_NE(r.code, 0) << sql;
+    EXPECT_NE(r.out.find("read-only"), std::string::npos) << sql << ": " << r.out;
+    EXPECT_EQ(store_bytes(db), before) << sql;
+  }
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs")), 6);
+  const auto json = run("query \"SELECT label FROM study_jobs ORDER BY label LIMIT 1\" --format json --db " + db);
+  EXPECT_EQ(json.out, "[{\"label\":\"gravity=1.63 charge_scale=1 slip=0.1\"}]\n");
+  const auto schema = run("query --schema");
+  EXPECT_NE(schema.out.find("drawbar_pull_N_se"), std::string::npos);
+}
+
+}  // namespace

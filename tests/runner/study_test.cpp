@@ -1,0 +1,112 @@
+// Study files: expansion of sweeps, job identity, and the messages for bad files.
+#include <gtest/gtest.h>
+
+#include <set>
+#include <string>
+
+#include "runner/study.hpp"
+
+namespace runner {
+namespace {
+
+const std::string kBase = R"(
+[study]
+name = "t"
+[terrain]
+depth = 0.05
+[run]
+travel = 0.01
+)";
+
+std::string error_of(const std::string& text) {
+  try {
+    parse_study(text, "s.toml");
+  } catch (const StudyError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Study, SweepIsTheProductWithZippedGroupsAndReplicates) {
+  const Study one = parse_study(kBase, "s.toml");
+  EXPECT_EQ(one.name, "t");
+  EXPECT_EQ(one.jobs.size(), 1u);
+  const Study cross = parse_study(kBase + "[sweep]\nslip = [0.1, 0.2, 0.3]\ngravity = [9.81, 1.63]\n", "s.toml");
+  EXPECT_EQ(cross.jobs.size(), 6u);
+  const Study zipped = parse_study(
+      kBase + "[sweep]\nslip = [0.1, 0.2, 0.3]\ngravity = [9.81, 1.63]\ncharge_scale = [0, 1]\nzip = [[\"gravity\", \"charge_scale\"]]\n",
+      "s.toml");
+  EXPECT_EQ(zipped.jobs.size(), 6u);
+  const Study reps = parse_study(kBase + "[sweep]\nslip = [0.1, 0.2]\nreplicates = 3\n", "s.toml");
+  ASSERT_EQ(reps.jobs.size(), 6u);
+  std::set<std::string> ids;
+  for (const StudyJob& j : reps.jobs) ids.insert(j.identity);
+  EXPECT_EQ(ids.size(), 6u);
+  EXPECT_NE(reps.jobs[0].label.find("seed=1"), std::string::npos) << reps.jobs[0].label;
+  EXPECT_NE(reps.jobs[2].label.find("seed=3"), std::string::npos) << reps.jobs[2].label;
+}
+
+TEST(Study, IdentityFollowsThePhysicsNotTheSpelling) {
+  const Study a = parse_study(kBase + "[environment]\ngravity = 1.63\n", "a.toml");
+  // A comment, another order of sections, an integer written for a number, the name and the
+  // description change nothing that runs; the default written out is the default.
+  const Study b = parse_study(
+      "# moon\n[run]\ntravel = 0.01\n[environment]\ngravity = 1.63\nload_gravity = 1.63\n[terrain]\ndepth = 0.05\n[study]\n"
+      "name = \"other\"\ndescription = \"x\"\n[wheel]\nrpm = 5\n",
+      "b.toml");
+  ASSERT_EQ(a.jobs.size(), 1u);
+  EXPECT_EQ(a.jobs[0].identity, b.jobs[0].identity);
+  EXPECT_EQ(a.jobs[0].identity.size(), 32u);
+  const Study c = parse_study(kBase + "[environment]\ngravity = 1.62\n", "c.toml");
+  EXPECT_NE(a.jobs[0].identity, c.jobs[0].identity);
+  // The draft preset's value written out is the preset's value.
+  const Study d = parse_study("[study]\nname = \"t\"\n[terrain]\ndepth = 0.05\nsize_scale = 4.0\n[run]\ntravel = 0.01\n", "d.toml");
+  EXPECT_EQ(parse_study(kBase, "e.toml").jobs[0].identity, d.jobs[0].identity);
+}
+
+TEST(Study, CanonicalParametersRoundTrip) {
+  const Study s = parse_study(
+      "[study]\nname = \"t\"\n[terrain]\nshapes = [\"lobe1\", \"lobe3\"]\n[run]\nsnapshots = [0.25, 1]\ntravel = 0.01\n", "s.toml");
+  const std::string& p = s.jobs[0].params;
+  EXPECT_EQ(canonical_params(inputs_from_params(p)), p);
+  EXPECT_NE(p.find("\"shapes\":[\"lobe1\",\"lobe3\"]"), std::string::npos) << p;
+  EXPECT_NE(p.find("\"snapshots\":[0.25,1]"), std::string::npos) << p;
+  EXPECT_NE(p.find("\"load_gravity\":9.81"), std::string::npos) << p;  // resolved, not left to the reader
+  EXPECT_THROW(inputs_from_params("{\"slip\":0.2}"), std::invalid_argument);
+}
+
+TEST(Study, BadFilesNameTheKeyTheValueAndWhatIsAllowed) {
+  std::string e = error_of("[study]\nname = \"t\"\n[terrain]\ndeph = 0.05\n");
+  EXPECT_NE(e.find("s.toml:4"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown key 'deph' in [terrain]; did you mean 'depth'?"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[terrain]\ngravity = 1.63\n");
+  EXPECT_NE(e.find("'gravity' belongs in the [environment] section"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[enviroment]\ngravity = 1.63\n");
+  EXPECT_NE(e.find("did you mean 'environment'"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[run]\nslip = 1.5\n");
+  EXPECT_NE(e.find("run.slip = 1.5 is out of range: allowed -1 <= slip <= 1"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[run]\nslip = -0.2\n");
+  EXPECT_NE(e.find("braking = true"), std::string::npos) << e;
+  EXPECT_EQ(error_of("[study]\nname = \"t\"\n[run]\nslip = -0.2\nbraking = true\n"), "");
+  e = error_of("[study]\nname = \"t\"\n[run]\ndt_safety = 1.5\n");
+  EXPECT_NE(e.find("dt_safety = 1.5 is out of range"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[terrain]\ndepth = 0.02\n");
+  EXPECT_NE(e.find("not deeper than lug_height"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[wheel]\ngeometry = \"round\"\n");
+  EXPECT_NE(e.find("allowed: exact, clump"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[sweep]\nslip = [0.1, 1.1]\n");
+  EXPECT_NE(e.find("sweep.slip = 1.1 is out of range"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[sweep]\nslip = [0.1]\ngravity = [1, 2]\nzip = [[\"slip\", \"gravity\"]]\n");
+  EXPECT_NE(e.find("'gravity' has 2 values but 'slip' has 1"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[run]\nslip = 0.1\n[sweep]\nslip = [0.2]\n");
+  EXPECT_NE(e.find("set in [run] and swept"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[run]\nslip = \"high\"\n");
+  EXPECT_NE(e.find("run.slip must be a number"), std::string::npos) << e;
+  e = error_of("[study]\nname = \"t\"\n[run\nslip = 0.1\n");
+  EXPECT_NE(e.find("TOML syntax"), std::string::npos) << e;
+  e = error_of("[terrain]\ndepth = 0.05\n");
+  EXPECT_NE(e.find("[study] section with a name is required"), std::string::npos) << e;
+}
+
+}  // namespace
+}  // namespace runner
