@@ -101,7 +101,8 @@ class Transaction {
   bool done_ = false;
 };
 
-// The first 16 bytes of every SQLite database file.
+// The first 16 bytes of every SQLite database file. Opens and closes the file: never call it
+// while this process has a connection to that file open (the close drops SQLite's locks).
 bool looks_like_sqlite(const std::string& path);
 
 }  // namespace db

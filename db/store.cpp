@@ -6,6 +6,8 @@
 #include <cerrno>
 #include <chrono>
 #include <filesystem>
+#include <map>
+#include <mutex>
 
 namespace db {
 namespace {
@@ -219,9 +221,29 @@ std::string schema_reference() {
   return s;
 }
 
-Store::Store(std::unique_ptr<Connection> c) : c_(std::move(c)) {}
-Store::Store(Store&&) noexcept = default;
-Store::~Store() = default;
+namespace {
+// Closing any descriptor of a file drops every POSIX lock this process holds on it, SQLite's
+// included: other processes would then take the store for unused and check its WAL away
+// under our feet. So the file's header is read only while this process has no connection
+// to it open.
+std::mutex g_open_mutex;
+std::map<std::string, int> g_open;
+
+std::string file_key(const std::string& path) {
+  std::error_code ec;
+  const auto p = std::filesystem::weakly_canonical(path, ec);
+  return ec ? path : p.string();
+}
+}  // namespace
+
+Store::Store(std::unique_ptr<Connection> c, std::string key) : c_(std::move(c)), key_(std::move(key)) {}
+Store::Store(Store&& o) noexcept : c_(std::move(o.c_)), key_(std::move(o.key_)) { o.key_.clear(); }
+Store::~Store() {
+  c_.reset();
+  if (key_.empty()) return;
+  std::lock_guard lock(g_open_mutex);
+  if (--g_open[key_] == 0) g_open.erase(key_);
+}
 
 Store Store::open(const std::string& path, bool create) {
   namespace fs = std::filesystem;
@@ -229,13 +251,17 @@ Store Store::open(const std::string& path, bool create) {
   const bool exists = fs::exists(path, ec);
   if (!exists && !create)
     throw Error("no database at " + path + " (regolith study add FILE creates one; --db names another)");
+  const std::string key = file_key(path);
+  std::unique_lock lock(g_open_mutex);
   if (exists) {
     if (fs::is_directory(path, ec)) throw Error(path + " is a folder, not a database file");
-    if (fs::file_size(path, ec) > 0 && !looks_like_sqlite(path)) not_ours(path, "not an SQLite file");
+    if (!g_open.count(key) && fs::file_size(path, ec) > 0 && !looks_like_sqlite(path)) not_ours(path, "not an SQLite file");
   }
   auto c = std::make_unique<Connection>(path, exists ? Connection::Mode::read_write : Connection::Mode::create);
-  c->exec("PRAGMA foreign_keys = ON");
-  Store s(std::move(c));
+  ++g_open[key];
+  lock.unlock();
+  Store s(std::move(c), key);
+  s.c_->exec("PRAGMA foreign_keys = ON");
   // Read before anything is written: a damaged or foreign file stops here untouched.
   int user_tables = 0;
   bool has_version = false;
@@ -381,7 +407,8 @@ int Store::remove_study(const std::string& name) {
   return removed;
 }
 
-std::optional<Claim> Store::claim(const std::string& worker, const std::string& study, double stale_after_s, int max_attempts) {
+std::optional<Claim> Store::claim(const std::string& worker, const std::string& study, double stale_after_s, int max_attempts,
+                                  const std::vector<std::int64_t>& skip) {
   Transaction tx(*c_);
   const double now = now_seconds();
   {
@@ -407,6 +434,7 @@ std::optional<Claim> Store::claim(const std::string& worker, const std::string& 
       "SELECT j.id, j.identity, j.params, j.attempts, (SELECT label FROM study_jobs WHERE job_id = j.id LIMIT 1), "
       "EXISTS (SELECT 1 FROM checkpoints c WHERE c.job_id = j.id) FROM jobs j WHERE j.status = 'pending'";
   if (!study.empty()) sql += " AND j.id IN (SELECT job_id FROM study_jobs sj JOIN studies s ON s.id = sj.study_id WHERE s.name = ?)";
+  for (std::int64_t id : skip) sql += " AND j.id <> " + std::to_string(id);
   sql += " ORDER BY j.cost DESC, j.id LIMIT 1";
   Statement q = c_->prepare(sql);
   if (!study.empty()) q.bind(1, study);

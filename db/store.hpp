@@ -93,8 +93,10 @@ class Store {
   int remove_study(const std::string& name);
 
   // One atomic transaction: requeues running jobs whose worker died on this host or stopped
-  // heartbeating for stale_after_s, then takes the pending job with the largest cost.
-  std::optional<Claim> claim(const std::string& worker, const std::string& study, double stale_after_s, int max_attempts);
+  // heartbeating for stale_after_s, then takes the pending job with the largest cost that is
+  // not in skip.
+  std::optional<Claim> claim(const std::string& worker, const std::string& study, double stale_after_s, int max_attempts,
+                             const std::vector<std::int64_t>& skip = {});
   void heartbeat(const std::string& worker);
   // False when the job is no longer this worker's (requeued after a missed heartbeat).
   bool save_checkpoint(std::int64_t job, const std::string& worker, const std::vector<std::uint8_t>& state,
@@ -124,9 +126,10 @@ class Store {
   double pending_cost(const std::string& study);
 
  private:
-  explicit Store(std::unique_ptr<Connection> c);
+  Store(std::unique_ptr<Connection> c, std::string key);
   void migrate();
   std::unique_ptr<Connection> c_;
+  std::string key_;  // the file, while this store counts among its open connections
 };
 
 // "host:pid" of this process.

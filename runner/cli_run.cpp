@@ -140,7 +140,7 @@ class Slot {
         if (sh_.opt->max_jobs > 0 && sh_.claimed >= sh_.opt->max_jobs) return;
         {
           Timer t(sh_.store_seconds);
-          c = store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts);
+          c = claim_preferring_ready_beds();
         }
         if (!c) return;
         ++sh_.claimed;
@@ -164,6 +164,28 @@ class Slot {
   }
 
  private:
+  // A job whose bed another slot of this process is building now would only wait for it:
+  // such jobs go back to the queue while a job of another bed (or one without a wait) is
+  // there to take. Called with the lock held.
+  std::optional<db::Claim> claim_preferring_ready_beds() {
+    std::vector<std::int64_t> skip;
+    for (int tries = 0; tries < 64; ++tries) {
+      auto c = store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts, skip);
+      if (!c || c->has_checkpoint) return c;
+      std::string key;
+      try {
+        key = dem::scenes::bed_key(resolve(inputs_from_params(c->params)).bed);
+      } catch (const std::exception&) {
+        return c;  // run_job reports the reason
+      }
+      const auto it = sh_.beds.find(key);
+      if (it == sh_.beds.end() || it->second.wait_for(std::chrono::seconds(0)) == std::future_status::ready) return c;
+      store_.release(c->id, sh_.worker);
+      skip.push_back(c->id);
+    }
+    return store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts);
+  }
+
   void show(const std::string& phase, double progress, double rate) {
     std::lock_guard lock(sh_.m);
     SlotView& v = sh_.slots[static_cast<std::size_t>(index_)];

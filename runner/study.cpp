@@ -607,11 +607,7 @@ Study parse_study(const std::string& text, const std::string& source) {
       const toml::array* a = node.as_array();
       if (!a || a->empty()) p.fail(&node, "sweep." + key + " must be a non-empty list of values");
       std::vector<ParamValue> vals;
-      std::set<std::string> distinct;
-      for (const toml::node& e : *a) {
-        vals.push_back(p.value(*d, e, "sweep." + key));
-        if (!distinct.insert(show(vals.back())).second) p.fail(&e, "sweep." + key + " lists " + show(vals.back()) + " twice");
-      }
+      for (const toml::node& e : *a) vals.push_back(p.value(*d, e, "sweep." + key));
       swept[key] = std::move(vals);
       swept_at[key] = &node;
     }
@@ -641,6 +637,15 @@ Study parse_study(const std::string& text, const std::string& source) {
   }
   for (const auto& [key, vals] : swept)
     if (!zipped.count(key)) axes.push_back(Axis{{find_param(key)}, {vals}});
+  // A value (or, in a zip group, a combination) listed twice would queue one job twice.
+  for (const Axis& a : axes) {
+    std::set<std::string> seen;
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      std::string combo;
+      for (std::size_t q = 0; q < a.keys.size(); ++q) combo += (q ? " " : "") + a.keys[q]->key + "=" + show(a.values[q][k]);
+      if (!seen.insert(combo).second) p.fail(swept_at[a.keys[0]->key], "sweep lists " + combo + " twice");
+    }
+  }
   if (replicates > 1) {
     Axis seeds{{find_param("seed")}, {{}}};
     for (long long r = 0; r < replicates; ++r) seeds.values[0].push_back(static_cast<long long>(base.bed.seed) + r);

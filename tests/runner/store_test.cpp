@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "db/sqlite.hpp"
 #include "tests/runner/process.hpp"
 
 namespace {
@@ -78,6 +79,18 @@ bool wait_for(const std::string& db, const std::string& sql, int at_least, doubl
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   return false;
+}
+
+bool write_lock_free(const std::string& db) {
+  db::Connection c(db, db::Connection::Mode::read_write);
+  sqlite3_busy_timeout(c.handle(), 0);
+  try {
+    c.exec("BEGIN IMMEDIATE");
+  } catch (const db::Error&) {
+    return false;
+  }
+  c.exec("ROLLBACK");
+  return true;
 }
 
 TEST(Store, QueueRunStopKillResumeToTheSameBits) {
@@ -207,6 +220,81 @@ TEST(Store, QueryIsReadOnly) {
   EXPECT_EQ(json.out, "[{\"label\":\"gravity=1.63 charge_scale=1 slip=0.1\"}]\n");
   const auto schema = run("query --schema");
   EXPECT_NE(schema.out.find("drawbar_pull_N_se"), std::string::npos);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(Store, StudyAndJobCommands) {
+  TempDir dir;
+  const std::string db = dir / "c.db";
+  ASSERT_EQ(run("study add " + kTiny + " --db " + db).code, 0);
+  auto r = run("study list --db " + db);
+  EXPECT_NE(r.out.find("tiny"), std::string::npos) << r.out;
+  r = run("study show tiny --db " + db);
+  EXPECT_NE(r.out.find("slip = [0.1, 0.4, 0.7]"), std::string::npos) << r.out;
+  EXPECT_NE(run("study show nosuch --db " + db).code, 0);
+  r = run("job cancel all --db " + db);
+  EXPECT_NE(r.out.find("cancelled 6 jobs"), std::string::npos) << r.out;
+  EXPECT_EQ(run("run --db " + db).code, 0);  // nothing to do
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs WHERE status = 'cancelled'")), 6);
+  r = run("job retry all --db " + db);
+  EXPECT_NE(r.out.find("requeued 6 jobs"), std::string::npos) << r.out;
+  r = run("study remove tiny --db " + db);
+  EXPECT_NE(r.out.find("6 jobs"), std::string::npos) << r.out;
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs")), 0);
+}
+
+TEST(Store, AFailingJobIsRetriedThenMarkedFailedWithItsReason) {
+  TempDir dir;
+  const std::string db = dir / "f.db", file = dir / "unsettled.toml";
+  // A settling budget of 10 steps: the bed cannot settle, every attempt fails.
+  std::ofstream(file) << "[study]\nname = \"unsettled\"\n[terrain]\ndepth = 0.025\nsize_scale = 4.0\n"
+                                          "max_settle_steps = 10\n[wheel]\ndiameter = 0.06\nlugs = 6\nlug_height = 0.008\n"
+                                          "[run]\ntravel = 0.01\n";
+  ASSERT_EQ(run("study add " + file + " --db " + db).code, 0);
+  const auto r = run("run --max-attempts 2 --threads 1 --db " + db, true);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("failed on attempt 2"), std::string::npos) << r.out;
+  EXPECT_EQ(number(query(db, "SELECT attempts FROM jobs WHERE status = 'failed'")), 2);
+  const auto s = run("status --db " + db);
+  EXPECT_NE(s.out.find("did not settle"), std::string::npos) << s.out;
+  EXPECT_EQ(run("job retry all --db " + db).out, "requeued 1 job\n");
+}
+
+}  // namespace
+
+namespace {
+
+// A runner that stops heartbeating (frozen with SIGSTOP) loses its job to another runner
+// after --stale-s; when it wakes, it finds the job gone and writes nothing.
+TEST(Store, AFrozenRunnersJobIsTakenOverAfterItsHeartbeatGoesStale) {
+  TempDir dir;
+  const std::string db = dir / "frozen.db", file = dir / "one.toml";
+  // The Moon at one slip: one job.
+  std::string text = bytes_of(kTiny);
+  text = text.substr(0, text.find("[sweep]")) + "[environment]\ngravity = 1.63\n[sweep]\nslip = [0.4]\n";
+  std::ofstream(file) << text;
+  ASSERT_EQ(run("study add " + file + " --db " + db).code, 0);
+  const pid_t frozen = test_process::start("run --threads 1 --checkpoint-s 0.3 --db " + db);
+  ASSERT_TRUE(wait_for(db, "SELECT count(*) FROM checkpoints", 1, 60));
+  // Frozen outside a transaction: a runner frozen holding the write lock would hold up
+  // every other (that is what the busy timeout is for, not this test).
+  for (int k = 0;; ++k) {
+    kill(frozen, SIGSTOP);
+    if (write_lock_free(db) || k == 20) break;
+    kill(frozen, SIGCONT);
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const auto r = run("run --threads 1 --stale-s 1 --db " + db, true);
+  EXPECT_EQ(r.code, 0) << r.out;
+  kill(frozen, SIGCONT);
+  EXPECT_EQ(test_process::wait(frozen), 0);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM results")), 1);
+  EXPECT_EQ(number(query(db, "SELECT attempts FROM jobs")), 2);
+  EXPECT_EQ(number(query(db, "SELECT resumes FROM jobs")), 1);
 }
 
 }  // namespace
