@@ -5,7 +5,9 @@
 
 #include <cerrno>
 #include <chrono>
+#include <atomic>
 #include <filesystem>
+#include <random>
 #include <map>
 #include <mutex>
 
@@ -100,6 +102,7 @@ const std::vector<Table>& tables() {
         {"attempts", "INTEGER NOT NULL DEFAULT 0", "claims that did not end in a graceful stop"},
         {"resumes", "INTEGER NOT NULL DEFAULT 0", "times the job continued from a checkpoint"},
         {"worker", "TEXT", "host:pid running it (or that ran it, once done)"},
+        {"claim_token", "TEXT", "the current claim; writes about a running job must present it"},
         {"heartbeat", "REAL", "unix time of the worker's last sign of life"},
         {"started", "REAL", "unix time of the last claim"},
         {"finished", "REAL", "unix time it finished"},
@@ -237,7 +240,7 @@ std::string file_key(const std::string& path) {
 }  // namespace
 
 Store::Store(std::unique_ptr<Connection> c, std::string key) : c_(std::move(c)), key_(std::move(key)) {}
-Store::Store(Store&& o) noexcept : c_(std::move(o.c_)), key_(std::move(o.key_)) { o.key_.clear(); }
+Store::Store(Store&& o) noexcept : c_(std::move(o.c_)), read_only_(o.read_only_), key_(std::move(o.key_)) { o.key_.clear(); }
 Store::~Store() {
   c_.reset();
   if (key_.empty()) return;
@@ -245,12 +248,13 @@ Store::~Store() {
   if (--g_open[key_] == 0) g_open.erase(key_);
 }
 
-Store Store::open(const std::string& path, bool create) {
+Store Store::open(const std::string& path, bool create, bool for_reading) {
   namespace fs = std::filesystem;
   std::error_code ec;
   const bool exists = fs::exists(path, ec);
   if (!exists && !create)
     throw Error("no database at " + path + " (regolith study add FILE creates one; --db names another)");
+  if (exists && !create && fs::file_size(path, ec) == 0) not_ours(path, "an empty file");
   const std::string key = file_key(path);
   std::unique_lock lock(g_open_mutex);
   if (exists) {
@@ -261,6 +265,7 @@ Store Store::open(const std::string& path, bool create) {
   ++g_open[key];
   lock.unlock();
   Store s(std::move(c), key);
+  s.read_only_ = for_reading;
   s.c_->exec("PRAGMA foreign_keys = ON");
   // Read before anything is written: a damaged or foreign file stops here untouched.
   int user_tables = 0;
@@ -275,13 +280,13 @@ Store Store::open(const std::string& path, bool create) {
     not_ours(path, e.what());
   }
   if (user_tables > 0 && !has_version) not_ours(path, "it holds other tables and no schema_version");
+  if (!has_version && for_reading) not_ours(path, "no schema_version table");
   if (!has_version) s.c_->exec("PRAGMA journal_mode = WAL");
   s.migrate();
   return s;
 }
 
-void Store::migrate() {
-  Transaction tx(*c_);
+int Store::version() {
   int version = 0;
   {
     Statement q = c_->prepare("SELECT name FROM sqlite_master WHERE type = 'table' AND name = 'schema_version'");
@@ -290,9 +295,19 @@ void Store::migrate() {
       if (v.step()) version = static_cast<int>(v.integer(0));
     }
   }
+  return version;
+}
+
+void Store::migrate() {
+  // Read first: a store that is current is not written to (nor locked) by opening it.
+  int version = this->version();
   if (version > kSchemaVersion)
     throw Error(c_->path() + " has schema version " + std::to_string(version) + ", newer than this regolith's " +
                 std::to_string(kSchemaVersion) + ": use a newer regolith");
+  if (version == kSchemaVersion) return;
+  if (read_only_) throw Error(c_->path() + " has schema version " + std::to_string(version) + " and needs migrating: run any other regolith command on it first");
+  Transaction tx(*c_);
+  version = this->version();  // another process may have migrated it meanwhile
   if (version == kSchemaVersion) return;
   // Forward migrations, one block per version; version 1 is the first schema.
   if (version < 1) {
@@ -328,7 +343,8 @@ AddReport Store::add_study(const std::string& name, const std::string& descripti
     if (q.step()) {
       r.study_id = q.integer(0);
       r.study_existed = true;
-      if (q.text(1) != spec)
+      r.spec_changed = q.text(1) != spec;
+      if (r.spec_changed)
         c_->prepare("UPDATE studies SET spec = ?, description = ?, fidelity = ? WHERE id = ?")
             .bind_all(spec, description, fidelity, r.study_id)
             .run();
@@ -419,13 +435,14 @@ std::optional<Claim> Store::claim(const std::string& worker, const std::string& 
       if (pid_dead(q.text(1)) || q.real(2) < now - stale_after_s) gone.emplace_back(q.integer(0), static_cast<int>(q.integer(3)));
     for (const auto& [id, attempts] : gone) {
       if (attempts >= max_attempts)
-        c_->prepare("UPDATE jobs SET status = 'failed', worker = NULL, error = ? WHERE id = ?")
+        c_->prepare("UPDATE jobs SET status = 'failed', worker = NULL, claim_token = NULL, error = ? WHERE id = ?")
             .bind_all("its worker stopped without a word on attempt " + std::to_string(attempts) + " of " +
                           std::to_string(max_attempts),
                       id)
             .run();
       else
-        c_->prepare("UPDATE jobs SET status = 'pending', worker = NULL, error = 'its worker stopped; requeued' WHERE id = ?")
+        c_->prepare("UPDATE jobs SET status = 'pending', worker = NULL, claim_token = NULL, error = 'its worker stopped; requeued' "
+                    "WHERE id = ?")
             .bind(1, id)
             .run();
     }
@@ -442,9 +459,14 @@ std::optional<Claim> Store::claim(const std::string& worker, const std::string& 
     tx.commit();
     return std::nullopt;
   }
-  Claim c{q.integer(0), q.text(1), q.text(2), q.text(4), static_cast<int>(q.integer(3)) + 1, q.integer(5) != 0};
-  c_->prepare("UPDATE jobs SET status = 'running', worker = ?, attempts = attempts + 1, heartbeat = ?, started = ? WHERE id = ?")
-      .bind_all(worker, now, now, c.id)
+  static std::atomic<std::uint64_t> counter{0};
+  static const std::uint64_t salt = std::random_device{}() * 0x9e3779b97f4a7c15ull ^ std::random_device{}();
+  Claim c{q.integer(0), worker + "#" + std::to_string(salt ^ (++counter * 0xbf58476d1ce4e5b9ull)), q.text(1), q.text(2), q.text(4),
+          static_cast<int>(q.integer(3)) + 1, q.integer(5) != 0};
+  c_->prepare(
+        "UPDATE jobs SET status = 'running', worker = ?, claim_token = ?, attempts = attempts + 1, heartbeat = ?, started = ? "
+        "WHERE id = ?")
+      .bind_all(worker, c.token, now, now, c.id)
       .run();
   tx.commit();
   return c;
@@ -455,17 +477,17 @@ void Store::heartbeat(const std::string& worker) {
 }
 
 namespace {
-bool owned(Connection& c, std::int64_t job, const std::string& worker) {
-  Statement q = c.prepare("SELECT 1 FROM jobs WHERE id = ? AND worker = ? AND status = 'running'");
-  q.bind_all(job, worker);
+bool owned(Connection& c, std::int64_t job, const std::string& token) {
+  Statement q = c.prepare("SELECT 1 FROM jobs WHERE id = ? AND claim_token = ? AND status = 'running'");
+  q.bind_all(job, token);
   return q.step();
 }
 }  // namespace
 
-bool Store::save_checkpoint(std::int64_t job, const std::string& worker, const std::vector<std::uint8_t>& state,
+bool Store::save_checkpoint(std::int64_t job, const std::string& token, const std::vector<std::uint8_t>& state,
                             const std::string& phase, double progress) {
   Transaction tx(*c_);
-  if (!owned(*c_, job, worker)) return false;
+  if (!owned(*c_, job, token)) return false;
   c_->prepare("INSERT OR REPLACE INTO checkpoints(job_id, phase, progress, saved, state) VALUES (?, ?, ?, ?, ?)")
       .bind_all(job, phase, progress, now_seconds(), std::span<const std::uint8_t>(state))
       .run();
@@ -483,14 +505,14 @@ std::optional<std::vector<std::uint8_t>> Store::checkpoint(std::int64_t job) {
 
 void Store::note_resume(std::int64_t job) { c_->prepare("UPDATE jobs SET resumes = resumes + 1 WHERE id = ?").bind(1, job).run(); }
 
-void Store::set_progress(std::int64_t job, const std::string& worker, const std::string& phase, double progress) {
-  c_->prepare("UPDATE jobs SET phase = ?, progress = ? WHERE id = ? AND worker = ?").bind_all(phase, progress, job, worker).run();
+void Store::set_progress(std::int64_t job, const std::string& token, const std::string& phase, double progress) {
+  c_->prepare("UPDATE jobs SET phase = ?, progress = ? WHERE id = ? AND claim_token = ?").bind_all(phase, progress, job, token).run();
 }
 
-bool Store::finish(std::int64_t job, const std::string& worker, const ResultRow& result, const std::vector<SeriesRow>& series,
+bool Store::finish(std::int64_t job, const std::string& token, const ResultRow& result, const std::vector<SeriesRow>& series,
                    const std::vector<SnapshotRow>& snapshots) {
   Transaction tx(*c_);
-  if (!owned(*c_, job, worker)) return false;
+  if (!owned(*c_, job, token)) return false;
   for (const char* t : {"results", "series", "snapshots", "checkpoints"})
     c_->prepare(std::string("DELETE FROM ") + t + " WHERE job_id = ?").bind(1, job).run();
   std::string cols = "job_id", marks = "?";
@@ -522,18 +544,19 @@ bool Store::finish(std::int64_t job, const std::string& worker, const ResultRow&
     sn.run();
     sn.reset();
   }
-  c_->prepare("UPDATE jobs SET status = 'done', finished = ?, phase = 'done', progress = 1, error = NULL WHERE id = ?")
+  c_->prepare("UPDATE jobs SET status = 'done', claim_token = NULL, finished = ?, phase = 'done', progress = 1, error = NULL WHERE id = ?")
       .bind_all(now_seconds(), job)
       .run();
   tx.commit();
   return true;
 }
 
-void Store::fail(std::int64_t job, const std::string& worker, const std::string& error, int max_attempts) {
+void Store::fail(std::int64_t job, const std::string& token, const std::string& error, int max_attempts) {
   Transaction tx(*c_);
-  if (!owned(*c_, job, worker)) return;
+  if (!owned(*c_, job, token)) return;
   c_->prepare(
-        "UPDATE jobs SET status = CASE WHEN attempts >= ? THEN 'failed' ELSE 'pending' END, worker = NULL, error = ? WHERE id = ?")
+        "UPDATE jobs SET status = CASE WHEN attempts >= ? THEN 'failed' ELSE 'pending' END, worker = NULL, claim_token = NULL, "
+        "error = ? WHERE id = ?")
       .bind_all(max_attempts, error, job)
       .run();
   // A failed attempt starts again from the beginning.
@@ -541,10 +564,10 @@ void Store::fail(std::int64_t job, const std::string& worker, const std::string&
   tx.commit();
 }
 
-void Store::release(std::int64_t job, const std::string& worker) {
+void Store::release(std::int64_t job, const std::string& token) {
   Transaction tx(*c_);
-  if (!owned(*c_, job, worker)) return;
-  c_->prepare("UPDATE jobs SET status = 'pending', worker = NULL, attempts = attempts - 1 WHERE id = ?").bind(1, job).run();
+  if (!owned(*c_, job, token)) return;
+  c_->prepare("UPDATE jobs SET status = 'pending', worker = NULL, claim_token = NULL, attempts = attempts - 1 WHERE id = ?").bind(1, job).run();
   tx.commit();
 }
 
@@ -557,7 +580,8 @@ std::optional<std::vector<std::uint8_t>> Store::bed(const std::string& key) {
 
 void Store::put_bed(const std::string& key, const std::string& spec, const std::vector<std::uint8_t>& state, std::int64_t elements,
                     double seconds) {
-  c_->prepare("INSERT OR IGNORE INTO beds(key, spec, elements, seconds, created, state) VALUES (?, ?, ?, ?, ?, ?)")
+  // Replaces a row that could not be read back.
+  c_->prepare("INSERT OR REPLACE INTO beds(key, spec, elements, seconds, created, state) VALUES (?, ?, ?, ?, ?, ?)")
       .bind_all(key, spec, elements, seconds, utc_now(), std::span<const std::uint8_t>(state))
       .run();
 }
@@ -598,19 +622,22 @@ std::vector<JobInfo> Store::jobs(const std::string& study, const std::string& st
 }
 
 namespace {
-// Jobs matching an id ("17"), an identity prefix ("3fa2"), or "all" within the study.
+// Jobs matching an id ("17"), an identity prefix of 4 or more hex digits ("3fa2"), or "all"
+// within the study. Throws Error for anything else.
 std::vector<std::int64_t> match_jobs(Connection& c, const std::string& job, const std::string& study, const char* statuses) {
   std::string sql = "SELECT id FROM jobs j WHERE status IN (" + std::string(statuses) + ")";
   const bool all = job == "all";
-  const bool numeric = !job.empty() && job.find_first_not_of("0123456789") == std::string::npos && job.size() < 10;
-  if (!all) sql += numeric ? " AND (id = ? OR identity LIKE ? || '%')" : " AND identity LIKE ? || '%'";
+  const bool numeric = !job.empty() && job.size() < 10 && job.find_first_not_of("0123456789") == std::string::npos;
+  const bool prefix = job.size() >= 4 && job.size() <= 32 && job.find_first_not_of("0123456789abcdef") == std::string::npos;
+  if (!all && !numeric && !prefix)
+    throw Error("'" + job + "' is neither a job id, nor 4-32 hex digits of an identity, nor 'all'");
+  if (numeric) sql += " AND id = ?";
+  else if (!all) sql += " AND substr(identity, 1, ?) = ?";
   sql += study_filter(study, "j.id");
   Statement q = c.prepare(sql);
   int i = 1;
-  if (!all) {
-    if (numeric) q.bind(i++, static_cast<std::int64_t>(std::stoll(job)));
-    q.bind(i++, job);
-  }
+  if (numeric) q.bind(i++, static_cast<std::int64_t>(std::stoll(job)));
+  else if (!all) q.bind(i++, static_cast<std::int64_t>(job.size())), q.bind(i++, job);
   if (!study.empty()) q.bind(i++, study);
   std::vector<std::int64_t> ids;
   while (q.step()) ids.push_back(q.integer(0));

@@ -30,10 +30,12 @@ struct AddReport {
   std::int64_t study_id = 0;
   int added = 0, reused = 0;  // new jobs, and jobs that already existed (this or another study)
   bool study_existed = false;
+  bool spec_changed = false;  // the name existed with another file: the new file is kept
 };
 
 struct Claim {
   std::int64_t id = 0;
+  std::string token;  // this claim alone: every later write about the job must present it
   std::string identity, params, label;
   int attempts = 0;  // including this one
   bool has_checkpoint = false;
@@ -77,7 +79,8 @@ class Store {
  public:
   // Opens a store; with create, makes the file when it is absent. Refuses, without touching
   // it, a file that is not SQLite or an SQLite file that is not a regolith store.
-  static Store open(const std::string& path, bool create);
+  // for_reading: the store is only read (never migrated or created).
+  static Store open(const std::string& path, bool create, bool for_reading = false);
   Store(Store&&) noexcept;
   ~Store();
 
@@ -98,20 +101,21 @@ class Store {
   std::optional<Claim> claim(const std::string& worker, const std::string& study, double stale_after_s, int max_attempts,
                              const std::vector<std::int64_t>& skip = {});
   void heartbeat(const std::string& worker);
-  // False when the job is no longer this worker's (requeued after a missed heartbeat).
-  bool save_checkpoint(std::int64_t job, const std::string& worker, const std::vector<std::uint8_t>& state,
+  // False when the claim is no longer current (the job was cancelled, or requeued after a
+  // missed heartbeat and perhaps claimed again, even by another slot of this process).
+  bool save_checkpoint(std::int64_t job, const std::string& token, const std::vector<std::uint8_t>& state,
                        const std::string& phase, double progress);
   std::optional<std::vector<std::uint8_t>> checkpoint(std::int64_t job);
   void note_resume(std::int64_t job);
-  void set_progress(std::int64_t job, const std::string& worker, const std::string& phase, double progress);
+  void set_progress(std::int64_t job, const std::string& token, const std::string& phase, double progress);
   // Results, series and snapshots in one transaction; the checkpoint goes. False when the
   // job is no longer this worker's (nothing is written then).
-  bool finish(std::int64_t job, const std::string& worker, const ResultRow& result, const std::vector<SeriesRow>& series,
+  bool finish(std::int64_t job, const std::string& token, const ResultRow& result, const std::vector<SeriesRow>& series,
               const std::vector<SnapshotRow>& snapshots);
   // A failed attempt: back to pending while attempts < max_attempts, else failed. The reason is kept.
-  void fail(std::int64_t job, const std::string& worker, const std::string& error, int max_attempts);
+  void fail(std::int64_t job, const std::string& token, const std::string& error, int max_attempts);
   // Back to pending without counting the attempt (a graceful stop); the checkpoint stays.
-  void release(std::int64_t job, const std::string& worker);
+  void release(std::int64_t job, const std::string& token);
 
   // Settled beds by key.
   std::optional<std::vector<std::uint8_t>> bed(const std::string& key);
@@ -120,15 +124,17 @@ class Store {
 
   std::vector<StatusCount> counts(const std::string& study);
   std::vector<JobInfo> jobs(const std::string& study, const std::string& status);
-  // job retry / cancel by id or identity prefix; returns the jobs changed.
+  // job retry / cancel by id, identity prefix (4+ hex digits) or "all"; returns the jobs changed.
   int retry(const std::string& job, const std::string& study);
   int cancel(const std::string& job, const std::string& study);
   double pending_cost(const std::string& study);
 
  private:
   Store(std::unique_ptr<Connection> c, std::string key);
+  int version();
   void migrate();
   std::unique_ptr<Connection> c_;
+  bool read_only_ = false;
   std::string key_;  // the file, while this store counts among its open connections
 };
 

@@ -14,7 +14,7 @@ add_library(regolith_runner STATIC
 )
 target_include_directories(regolith_runner PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(regolith_runner PRIVATE ${XXHASH_INCLUDE_DIR})
-target_link_libraries(regolith_runner PUBLIC regolith_dem regolith_db TBB::tbb CLI11::CLI11 Threads::Threads
+target_link_libraries(regolith_runner PUBLIC regolith_dem regolith_db regolith_fitting TBB::tbb CLI11::CLI11 Threads::Threads
   PRIVATE tomlplusplus::tomlplusplus ${XXHASH_LIBRARY})
 
 add_executable(regolith main.cpp)

@@ -14,6 +14,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -33,9 +34,11 @@ namespace runner {
 namespace {
 
 using clock_type = std::chrono::steady_clock;
+constexpr int kHeartbeatSeconds = 5;
 
-volatile std::sig_atomic_t g_stop = 0;
-extern "C" void on_signal(int) { g_stop = 1; }
+std::atomic<int> g_stop{0};  // lock-free, so the handler may set it
+static_assert(std::atomic<int>::is_always_lock_free);
+extern "C" void on_signal(int) { g_stop.store(1); }
 
 struct Stopped {};  // thrown out of long work when a signal asks the runner to stop
 
@@ -133,23 +136,33 @@ class Slot {
 
   void loop() {
     while (!g_stop) {
+      {
+        std::lock_guard lock(sh_.m);
+        if (sh_.opt->max_jobs > 0 && sh_.claimed >= sh_.opt->max_jobs) break;
+        ++sh_.claimed;  // reserved; given back below when there is nothing to claim
+      }
+      // The store is not touched under the lock: a busy store would stall every slot's
+      // progress and the heartbeat.
       std::optional<db::Claim> c;
+      int pending = 1;
+      try {
+        Timer t(store_seconds_);
+        c = claim_preferring_ready_beds();
+        if (c)
+          for (const auto& k : store_.counts(sh_.opt->study)) pending += k.status == "pending" ? k.jobs : 0;
+      } catch (const db::Error& e) {
+        note(std::string("could not claim a job: ") + e.what());
+      }
       int threads = 1;
       {
         std::lock_guard lock(sh_.m);
-        if (sh_.opt->max_jobs > 0 && sh_.claimed >= sh_.opt->max_jobs) return;
-        {
-          Timer t(sh_.store_seconds);
-          c = claim_preferring_ready_beds();
+        if (!c) {
+          --sh_.claimed;
+          break;
         }
-        if (!c) return;
-        ++sh_.claimed;
         // Spare threads go inside the engine when fewer jobs than slots remain.
         int idle = 0;
         for (const SlotView& v : sh_.slots) idle += v.busy ? 0 : 1;
-        const auto counts = store_.counts(sh_.opt->study);
-        int pending = 1;
-        for (const auto& k : counts) pending += k.status == "pending" ? k.jobs : 0;
         const int free = static_cast<int>(sh_.slots.size()) - sh_.threads_in_use;
         threads = std::max(1, free / std::max(1, std::min(pending, idle)));
         sh_.threads_in_use += threads;
@@ -161,15 +174,23 @@ class Slot {
       sh_.threads_in_use -= threads;
       sh_.slots[static_cast<std::size_t>(index_)].busy = false;
     }
+    std::lock_guard lock(sh_.m);
+    sh_.store_seconds += store_seconds_;
   }
 
  private:
   // A job whose bed another slot of this process is building now would only wait for it:
   // such jobs go back to the queue while a job of another bed (or one without a wait) is
-  // there to take. Called with the lock held.
+  // there to take.
   std::optional<db::Claim> claim_preferring_ready_beds() {
+    std::set<std::string> building;
+    {
+      std::lock_guard lock(sh_.m);
+      for (const auto& [key, bed] : sh_.beds)
+        if (bed.wait_for(std::chrono::seconds(0)) != std::future_status::ready) building.insert(key);
+    }
     std::vector<std::int64_t> skip;
-    for (int tries = 0; tries < 64; ++tries) {
+    for (int tries = 0; tries < 64 && !building.empty(); ++tries) {
       auto c = store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts, skip);
       if (!c || c->has_checkpoint) return c;
       std::string key;
@@ -178,9 +199,8 @@ class Slot {
       } catch (const std::exception&) {
         return c;  // run_job reports the reason
       }
-      const auto it = sh_.beds.find(key);
-      if (it == sh_.beds.end() || it->second.wait_for(std::chrono::seconds(0)) == std::future_status::ready) return c;
-      store_.release(c->id, sh_.worker);
+      if (!building.count(key)) return c;
+      store_.release(c->id, c->token);
       skip.push_back(c->id);
     }
     return store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts);
@@ -215,13 +235,17 @@ class Slot {
     try {
       std::optional<std::vector<std::uint8_t>> stored;
       {
-        Timer t(sh_.store_seconds);
+        Timer t(store_seconds_);
         stored = store_.bed(key);
       }
       std::shared_ptr<const dem::scenes::Bed> bed;
       if (stored) {
-        auto b = std::make_shared<dem::scenes::Bed>(dem::scenes::Bed::load(*stored));
-        if (b->key == key) bed = b;
+        try {
+          auto b = std::make_shared<dem::scenes::Bed>(dem::scenes::Bed::load(*stored));
+          if (b->key == key) bed = b;
+        } catch (const std::exception& e) {
+          note("the stored bed " + key + " is unreadable (" + e.what() + "); building it again");
+        }
       }
       if (!bed) {
         const auto t0 = clock_type::now();
@@ -232,7 +256,7 @@ class Slot {
         if (!b->stats.settled)
           throw std::runtime_error("the bed did not settle in " + std::to_string(b->stats.settle_steps) + " steps");
         seconds = std::chrono::duration<double>(clock_type::now() - t0).count();
-        Timer t(sh_.store_seconds);
+        Timer t(store_seconds_);
         store_.put_bed(key, dem::scenes::bed_canonical(spec), b->save(), b->stats.elements, seconds);
         bed = b;
       }
@@ -258,7 +282,7 @@ class Slot {
       if (c.has_checkpoint) {
         std::optional<std::vector<std::uint8_t>> bytes;
         {
-          Timer t(sh_.store_seconds);
+          Timer t(store_seconds_);
           bytes = store_.checkpoint(c.id);
         }
         if (bytes) {
@@ -285,23 +309,23 @@ class Slot {
         const double rate = elements * static_cast<double>(steps) / std::chrono::duration<double>(now - run_start).count();
         show(dem::scenes::to_string(test->phase()), test->progress(), rate);
         if (g_stop) {
-          Timer t(sh_.store_seconds);
-          store_.save_checkpoint(c.id, sh_.worker, test->save(), dem::scenes::to_string(test->phase()), test->progress());
-          store_.release(c.id, sh_.worker);
+          Timer t(store_seconds_);
+          store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress());
+          store_.release(c.id, c.token);
           std::lock_guard lock(sh_.m);
           ++sh_.stopped;
           return;
         }
         if (std::chrono::duration<double>(now - last_checkpoint).count() >= sh_.opt->checkpoint_s) {
-          Timer t(sh_.store_seconds);
-          if (!store_.save_checkpoint(c.id, sh_.worker, test->save(), dem::scenes::to_string(test->phase()), test->progress())) {
+          Timer t(store_seconds_);
+          if (!store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress())) {
             note("job " + std::to_string(c.id) + " was taken from this runner (cancelled, or requeued after a missed heartbeat)");
             return;
           }
           last_checkpoint = clock_type::now();
         } else if (std::chrono::duration<double>(now - last_progress).count() >= 5) {
-          Timer t(sh_.store_seconds);
-          store_.set_progress(c.id, sh_.worker, dem::scenes::to_string(test->phase()), test->progress());
+          Timer t(store_seconds_);
+          store_.set_progress(c.id, c.token, dem::scenes::to_string(test->phase()), test->progress());
           last_progress = now;
         }
       }
@@ -322,25 +346,49 @@ class Slot {
       }
       bool stored = false;
       {
-        Timer t(sh_.store_seconds);
-        stored = store_.finish(c.id, sh_.worker, result_row(r, bed_key, bed_seconds, wall, rate), series, snaps);
+        Timer t(store_seconds_);
+        stored = finish_with_retries(c, result_row(r, bed_key, bed_seconds, wall, rate), series, snaps);
       }
       std::lock_guard lock(sh_.m);
       if (stored) ++sh_.done;
       sh_.job_seconds += wall;
     } catch (const Stopped&) {
-      store_.release(c.id, sh_.worker);
+      store_.release(c.id, c.token);
+      std::lock_guard lock(sh_.m);
+      ++sh_.stopped;
+    } catch (const db::Error& e) {
+      // The store, not the job, failed: no attempt is charged and the checkpoint stays.
+      note("job " + std::to_string(c.id) + ": the store failed (" + e.what() + "); the job goes back to the queue");
+      try {
+        store_.release(c.id, c.token);
+      } catch (const db::Error&) {
+        // If even that fails, the job's heartbeat goes stale and it is requeued.
+      }
       std::lock_guard lock(sh_.m);
       ++sh_.stopped;
     } catch (const std::exception& e) {
       note("job " + std::to_string(c.id) + " (" + c.label + ") failed on attempt " + std::to_string(c.attempts) + ": " + e.what());
       try {
-        store_.fail(c.id, sh_.worker, e.what(), sh_.opt->max_attempts);
+        store_.fail(c.id, c.token, e.what(), sh_.opt->max_attempts);
       } catch (const std::exception& e2) {
         note(std::string("could not record the failure: ") + e2.what());
       }
       std::lock_guard lock(sh_.m);
       ++sh_.failed;
+    }
+  }
+
+  // A finished job's results are worth a few tries against a busy store.
+  bool finish_with_retries(const db::Claim& c, const db::ResultRow& row, const std::vector<db::SeriesRow>& series,
+                           const std::vector<db::SnapshotRow>& snaps) {
+    for (int attempt = 1;; ++attempt) {
+      try {
+        return store_.finish(c.id, c.token, row, series, snaps);
+      } catch (const db::Error& e) {
+        if (attempt == 5) throw;
+        note("job " + std::to_string(c.id) + ": storing its results failed (" + e.what() + "); trying again");
+        std::this_thread::sleep_for(std::chrono::seconds(attempt));
+      }
     }
   }
 
@@ -352,6 +400,7 @@ class Slot {
   Shared& sh_;
   int index_;
   db::Store store_;
+  double store_seconds_ = 0;  // this slot's time in the store, added to the total at the end
 };
 
 std::string duration(double s) {
@@ -365,7 +414,10 @@ std::string duration(double s) {
 void run_jobs(const RunOptions& o) {
   if (o.threads < 0) throw std::invalid_argument("--threads = " + std::to_string(o.threads) + " must be >= 0 (0 = all cores)");
   if (!(o.checkpoint_s > 0)) throw std::invalid_argument("--checkpoint-s must be > 0");
-  if (!(o.stale_s > 0)) throw std::invalid_argument("--stale-s must be > 0");
+  if (!(o.stale_s >= 3 * kHeartbeatSeconds))
+    throw std::invalid_argument("--stale-s = " + std::to_string(o.stale_s) + " must be at least " + std::to_string(3 * kHeartbeatSeconds) +
+                                " s: runners heartbeat every " + std::to_string(kHeartbeatSeconds) +
+                                " s, and a shorter limit would take live runners' jobs");
   if (o.max_attempts < 1) throw std::invalid_argument("--max-attempts must be >= 1");
   db::Store store = db::Store::open(o.db, false);
   if (!o.study.empty() && !store.study(o.study))
@@ -456,7 +508,7 @@ void run_jobs(const RunOptions& o) {
       std::signal(SIGINT, SIG_DFL);
       std::signal(SIGTERM, SIG_DFL);
     }
-    if (std::chrono::duration<double>(now - last_beat).count() >= 5) {
+    if (std::chrono::duration<double>(now - last_beat).count() >= kHeartbeatSeconds) {
       try {
         store.heartbeat(sh.worker);
       } catch (const std::exception& e) {

@@ -1,5 +1,6 @@
 // The store's commands: `study add|list|show|remove|keys`, `status`, `job retry|cancel` and
 // `query` (read-only SQL).
+#include <chrono>
 #include <cstdio>
 #include <limits>
 #include <memory>
@@ -52,6 +53,9 @@ void add_study_commands(CLI::App& app) {
     } else {
       std::printf("study '%s'%s: %zu jobs, %d new, %d reused\n", s.name.c_str(), r.study_existed ? " (already in the store)" : "",
                   jobs.size(), r.added, r.reused);
+      if (r.spec_changed)
+        std::printf("  the file differs from the one stored: it replaces it; jobs only the old file had stay in the study\n"
+                    "  (regolith study remove %s, then add, to start it afresh)\n", s.name.c_str());
     }
   });
 
@@ -260,6 +264,7 @@ void add_query_command(CLI::App& app) {
   struct Query {
     std::string db = "regolith.db", sql, format = "table";
     bool schema = false;
+    double timeout_s = 300;
   };
   auto o = std::make_shared<Query>();
   CLI::App* cmd = app.add_subcommand(
@@ -274,6 +279,7 @@ void add_query_command(CLI::App& app) {
       ->check(CLI::IsMember({"table", "csv", "json"}))
       ->capture_default_str();
   cmd->add_flag("--schema", o->schema, "print the documented schema and exit");
+  cmd->add_option("--timeout-s", o->timeout_s, "stop a query that runs longer than this")->capture_default_str();
   cmd->callback([o] {
     if (o->schema) {
       std::printf("%s", db::schema_reference().c_str());
@@ -282,10 +288,18 @@ void add_query_command(CLI::App& app) {
     if (o->sql.empty()) throw std::invalid_argument("query: give the SQL to run (or --schema)");
     // The store is opened first (that refuses foreign and damaged files untouched) and closed
     // last, so its connection, not the read-only one, tidies the WAL files away.
-    db::Store keeper = db::Store::open(o->db, false);
+    db::Store keeper = db::Store::open(o->db, false, true);
     db::Connection c(o->db, db::Connection::Mode::read_only);
     Guard guard;
     sqlite3_set_authorizer(c.handle(), authorise, &guard);
+    // A runaway query (a recursive CTE without an end) is stopped; while it runs, its
+    // snapshot would keep the runners' WAL from being checkpointed.
+    struct Clock {
+      std::chrono::steady_clock::time_point until;
+    } clock{std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                   std::chrono::duration<double>(o->timeout_s))};
+    sqlite3_progress_handler(
+        c.handle(), 100000, [](void* p) { return std::chrono::steady_clock::now() > static_cast<Clock*>(p)->until ? 1 : 0; }, &clock);
     // Every statement is prepared (and so authorised) before any runs.
     std::vector<std::string> statements;
     for (const char* rest = o->sql.c_str(); rest && *rest;) {

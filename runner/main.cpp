@@ -12,6 +12,14 @@ int main(int argc, char** argv) {
   CLI::App app{
       "regolith runs small 2D discrete-element simulations of a lugged rover wheel on lunar regolith\n"
       "(PAPER.md: Li et al., J. Terramechanics 47 (2010) 161-172) and checks its engine against closed forms.\n"};
+  app.footer(
+      "A study, start to end (the store is ./regolith.db unless --db names another):\n"
+      "  regolith study keys                    every key a study file may set, with units and ranges\n"
+      "  regolith study add studies/tiny.toml   validate the file and queue its jobs\n"
+      "  regolith run                           run them on all cores (Ctrl-C checkpoints; run again resumes)\n"
+      "  regolith status                        what is done, running, failed and why\n"
+      "  regolith query \"SELECT label, dp_over_w FROM results_by_job\"   read-only SQL; --schema documents it\n"
+      "Every command has its own --help.");
   app.require_subcommand(1);
   app.set_version_flag("--version", "regolith 0.1.0");
   runner::add_validate_command(app);

@@ -35,23 +35,23 @@ dem::scenes::Gsd parse_gsd(const std::string& text) {
   for (const std::string& item : split(text, ',')) {
     const std::vector<std::string> dp = split(item, ':');
     if (dp.size() != 2)
-      throw std::invalid_argument("--gsd: '" + item + "' must be diameter_mm:percent_passing (or use li2010-scaled)");
-    pts.push_back({number(dp[0], "--gsd diameter") * 1e-3, number(dp[1], "--gsd percent passing")});
+      throw std::invalid_argument("gsd (--gsd): '" + item + "' must be diameter_mm:percent_passing (or use li2010-scaled)");
+    pts.push_back({number(dp[0], "gsd (--gsd) diameter") * 1e-3, number(dp[1], "gsd (--gsd) percent passing")});
   }
   return dem::scenes::Gsd(pts);
 }
 
 dem::scenes::ShapeTemplate parse_template(const std::string& text, const std::string& name) {
   const std::vector<std::string> parts = split(text, ';');
-  if (parts.empty()) throw std::invalid_argument("--shape-template: empty");
+  if (parts.empty()) throw std::invalid_argument("shape template (--shape-template): empty");
   dem::scenes::ShapeTemplate t;
   t.name = name;
-  t.centre = number(parts[0], "--shape-template centre fraction");
+  t.centre = number(parts[0], "shape template (--shape-template) centre fraction");
   for (std::size_t k = 1; k < parts.size(); ++k) {
     const std::vector<std::string> a = split(parts[k], '/');
-    if (a.size() != 3) throw std::invalid_argument("--shape-template: '" + parts[k] + "' must be angle_deg/distance/radius");
-    t.lobes.push_back({number(a[0], "--shape-template angle"), number(a[1], "--shape-template distance"),
-                       number(a[2], "--shape-template radius")});
+    if (a.size() != 3) throw std::invalid_argument("shape template (--shape-template): '" + parts[k] + "' must be angle_deg/distance/radius");
+    t.lobes.push_back({number(a[0], "shape template angle"), number(a[1], "shape template distance"),
+                       number(a[2], "shape template radius")});
   }
   dem::scenes::validate(t);
   return t;

@@ -12,6 +12,7 @@
 #include <toml++/toml.h>
 #include <xxhash.h>
 
+#include "dem/scenes/bed.hpp"
 #include "dem/world.hpp"
 #include "runner/fidelity.hpp"
 #include "runner/json.hpp"
@@ -126,7 +127,7 @@ std::vector<ParamDef> make_defs() {
                       [](W& w) -> long long& { return w.bed.max_settle_steps; }));
   d.push_back(integer("terrain", "seed", 0, 9007199254740992.0, "seed of the bed (replicates add 1, 2, ...)",
                       [](W& w) -> unsigned long long& { return w.bed.seed; }));
-  d.push_back(number("terrain", "bed_gravity", "m/s^2", 0, false, 100, false, "gravity the bed forms at (default: gravity)",
+  d.push_back(number("terrain", "bed_gravity", "m/s^2", 0, true, 100, false, "gravity the bed forms at (default: gravity)",
                      [](W& w) -> double& { return w.bed_gravity; }));
   // [wheel]
   d.push_back(number("wheel", "diameter", "m", 0, true, 5, false, "rim diameter without lugs (Table 3: 0.22)",
@@ -149,7 +150,7 @@ std::vector<ParamDef> make_defs() {
   d.push_back(preset(number("wheel", "speed_scale", "-", 0, true, 1000, false, "multiplies the wheel speed",
                             [](W& w) -> double& { return w.speed_scale; })));
   // [environment]
-  d.push_back(number("environment", "gravity", "m/s^2", 0, false, 100, false, "gravity of the soil (Earth 9.81, Moon 1.63)",
+  d.push_back(number("environment", "gravity", "m/s^2", 0, true, 100, false, "gravity of the soil (Earth 9.81, Moon 1.63)",
                      [](W& w) -> double& { return w.gravity; }));
   d.push_back(number("environment", "load_gravity", "m/s^2", 0, true, 100, false, "gravity of the wheel load (default: gravity)",
                      [](W& w) -> double& { return w.load_gravity; }));
@@ -175,7 +176,7 @@ std::vector<ParamDef> make_defs() {
                      [](W& w) -> double& { return w.test.window; }));
   d.push_back(number("run", "lower_speed", "m/s", 0, true, 10, false, "speed the wheel is lowered at",
                      [](W& w) -> double& { return w.test.lower_speed; }));
-  d.push_back(number("run", "gap", "m", 0, false, 1, false, "lug tips above the surface at placement",
+  d.push_back(number("run", "gap", "m", 0, false, 0.5, false, "lug tips above the surface at placement",
                      [](W& w) -> double& { return w.test.gap; }));
   d.push_back(number("run", "dt_safety", "-", 0, true, 1, false,
                      "time step as a fraction of the critical one (above 1 the step would exceed it)",
@@ -326,6 +327,26 @@ class Parser {
   }
   std::string source_;
 };
+
+// Settings that cannot change what runs take one spelling, so that they do not split one
+// job into several identities: braking without a braking slip, Coulomb settings without
+// charge, built-in shapes replaced by templates, lug sizes of a smooth wheel, -0.
+void normalise(WheelInputs& in) {
+  static const WheelInputs defaults;
+  if (in.test.slip >= 0) in.braking = false;
+  if (in.charge_scale == 0) in.coulomb = false, in.field = defaults.field, in.subsolar_angle = 0;
+  if (!in.coulomb) in.debye_length = defaults.debye_length, in.coulomb_cutoff = 0;
+  if (!in.bed.templates.empty()) in.bed.shapes.clear();
+  if (in.bed.shape_model == "disk") in.bed.shapes.clear(), in.bed.templates.clear();
+  if (in.bed.shape_model == "clump") in.bed.rolling_friction = 0;
+  if (in.test.wheel.lugs == 0) {
+    in.test.wheel.lug_height = defaults.test.wheel.lug_height;
+    if (in.geometry == "exact") in.test.wheel.lug_thickness = defaults.test.wheel.lug_thickness;
+  }
+  for (const ParamDef& d : param_defs())
+    if (d.kind == ParamDef::Kind::number)
+      if (const ParamValue v = d.get(in); std::get<double>(v) == 0) d.set(in, 0.0);  // -0 -> 0
+}
 
 const std::vector<std::string> kSections{"study", "terrain", "wheel", "environment", "run", "sweep"};
 
@@ -674,9 +695,10 @@ Study parse_study(const std::string& text, const std::string& source) {
     try {
       apply_fidelity(in);
       const WheelSetup setup = resolve(in);
+      normalise(in);
       StudyJob job;
       job.params = canonical_params(in);
-      job.identity = job_identity(job.params);
+      job.identity = job_identity(job.params + "\n" + dem::scenes::bed_canonical(setup.bed));
       job.label = label;
       // Elements ~ bed area / grain area, steps ~ (sinkage time + drive time) / dt.
       const double s = in.size_scale, cells = setup.bed.length * in.depth / (s * s * 1e-6);

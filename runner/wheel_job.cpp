@@ -48,7 +48,7 @@ WheelSetup resolve(WheelInputs in) {
   b.ks *= in.stiffness_scale;
   b.length = dem::scenes::required_bed_length(t);
   s.bed = bed_spec(b, in.bed_gravity);
-  s.bed.headroom = 2 * t.wheel.outer_radius() + 0.02;
+  s.bed.headroom = 2 * t.wheel.outer_radius() + t.gap + 0.02;
   s.bed.charge.scale = in.charge_scale;
   s.bed.charge.field = in.field;
   s.bed.charge.subsolar_angle_deg = in.subsolar_angle;

@@ -63,8 +63,9 @@ struct WheelTestSpec {
 void validate(const WheelTestSpec& s);
 
 // The bin length the test needs: the wheel's centre starts one outer diameter from the left
-// wall, travels at most `travel` forward (free rolling), and keeps one outer diameter to the
-// right wall. The length does not depend on the slip, so all slips of a setting share a bed.
+// wall, travels at most `travel` forward (free rolling; (1 - i) travel when braked, i < 0),
+// and keeps one outer diameter to the right wall. For driving slips (i >= 0) the length does
+// not depend on the slip, so all slips of a setting share a bed.
 double required_bed_length(const WheelTestSpec& s);
 
 struct WheelSample {

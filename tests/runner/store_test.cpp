@@ -196,6 +196,12 @@ TEST(Store, ForeignAndDamagedFilesAreRefusedUntouched) {
       EXPECT_FALSE(fs::exists(file + "-wal"));
     }
   }
+  const std::string empty = dir / "empty.db";
+  std::ofstream(empty).close();
+  const auto q = run("query \"SELECT 1\" --db " + empty, true);
+  EXPECT_NE(q.code, 0);
+  EXPECT_NE(q.out.find("an empty file"), std::string::npos) << q.out;
+  EXPECT_EQ(fs::file_size(empty), 0u);
   const auto missing = run("status --db " + dir / "missing.db", true);
   EXPECT_NE(missing.code, 0);
   EXPECT_NE(missing.out.find("no database at"), std::string::npos) << missing.out;
@@ -235,8 +241,12 @@ TEST(Store, StudyAndJobCommands) {
   r = run("study show tiny --db " + db);
   EXPECT_NE(r.out.find("slip = [0.1, 0.4, 0.7]"), std::string::npos) << r.out;
   EXPECT_NE(run("study show nosuch --db " + db).code, 0);
+  // An id names one job only; a prefix needs 4 hex digits; patterns are refused.
+  r = run("job cancel 1 --db " + db);
+  EXPECT_EQ(r.out, "cancelled 1 job\n");
+  for (const char* bad : {"'%'", "'_'", "ab", "'1 OR 1'"}) EXPECT_NE(run(std::string("job cancel ") + bad + " --db " + db).code, 0) << bad;
   r = run("job cancel all --db " + db);
-  EXPECT_NE(r.out.find("cancelled 6 jobs"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("cancelled 5 jobs"), std::string::npos) << r.out;
   EXPECT_EQ(run("run --db " + db).code, 0);  // nothing to do
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs WHERE status = 'cancelled'")), 6);
   r = run("job retry all --db " + db);
@@ -287,8 +297,10 @@ TEST(Store, AFrozenRunnersJobIsTakenOverAfterItsHeartbeatGoesStale) {
     kill(frozen, SIGCONT);
     std::this_thread::sleep_for(std::chrono::milliseconds(30));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
-  const auto r = run("run --threads 1 --stale-s 1 --db " + db, true);
+  // Heartbeats come every 5 s; the shortest stale limit allowed is 15 s.
+  std::this_thread::sleep_for(std::chrono::seconds(16));
+  EXPECT_NE(run("run --stale-s 2 --db " + db).code, 0);
+  const auto r = run("run --threads 1 --stale-s 15 --db " + db, true);
   EXPECT_EQ(r.code, 0) << r.out;
   kill(frozen, SIGCONT);
   EXPECT_EQ(test_process::wait(frozen), 0);

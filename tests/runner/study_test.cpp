@@ -57,6 +57,12 @@ TEST(Study, IdentityFollowsThePhysicsNotTheSpelling) {
   ASSERT_EQ(a.jobs.size(), 1u);
   EXPECT_EQ(a.jobs[0].identity, b.jobs[0].identity);
   EXPECT_EQ(a.jobs[0].identity.size(), 32u);
+  // Settings that cannot change what runs: braking at a driving slip, Coulomb without charge.
+  const Study e = parse_study(
+      "[study]\nname = \"t\"\n[terrain]\ndepth = 0.05\n[run]\ntravel = 0.01\nbraking = true\nslip = 0.2\n[environment]\n"
+      "gravity = 1.63\ncoulomb = true\ndebye_length = 3.0\n",
+      "e.toml");
+  EXPECT_EQ(a.jobs[0].identity, e.jobs[0].identity);
   const Study c = parse_study(kBase + "[environment]\ngravity = 1.62\n", "c.toml");
   EXPECT_NE(a.jobs[0].identity, c.jobs[0].identity);
   // The draft preset's value written out is the preset's value.
