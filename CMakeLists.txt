@@ -34,11 +34,13 @@ find_package(TBB REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(tomlplusplus REQUIRED)
+find_package(Ceres REQUIRED)
 find_path(XXHASH_INCLUDE_DIR xxhash.h REQUIRED)
 find_library(XXHASH_LIBRARY xxhash REQUIRED)
 
 add_subdirectory(dem)
 add_subdirectory(db)
+add_subdirectory(fitting)
 add_subdirectory(runner)
 
 if(REGOLITH_BUILD_TESTS)

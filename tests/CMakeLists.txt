@@ -17,6 +17,10 @@ regolith_test(dem_tests
   dem/wheel_test.cpp
 )
 
+regolith_test(fitting_tests
+  fitting/fit_test.cpp
+)
+
 regolith_test(runner_tests
   runner/cli_test.cpp
   runner/study_test.cpp
