@@ -26,6 +26,7 @@ struct Table {
   std::vector<Column> columns;
   const char* constraints;  // after the columns, or ""
   const char* options;      // after the closing parenthesis, or ""
+  int since = 1;            // the schema version that added it
 };
 
 std::vector<Column> result_columns() {
@@ -168,6 +169,31 @@ const std::vector<Table>& tables() {
         {"state", "BLOB NOT NULL", "the settled world"}},
        "",
        ""},
+      {"fits",
+       "curve fits of a study's results, per group of swept values, quantity and model",
+       {{"id", "INTEGER PRIMARY KEY", "fit id"},
+        {"study_id", "INTEGER NOT NULL REFERENCES studies(id) ON DELETE CASCADE", "study"},
+        {"group_key", "TEXT NOT NULL", "the swept values shared by the group, 'gravity=1.63 charge_scale=1'"},
+        {"quantity", "TEXT NOT NULL", "drawbar_pull, dp_over_w, torque, t_over_wr or sinkage"},
+        {"model", "TEXT NOT NULL", "poly<d>, saturating, bekker or wong-reece"},
+        {"equation", "TEXT", "the model"},
+        {"params", "TEXT NOT NULL", "JSON {name: [value, standard error, unit]}"},
+        {"covariance", "TEXT", "JSON matrix in the order of params (null when not available)"},
+        {"points", "INTEGER", "jobs fitted"},
+        {"skipped", "TEXT", "jobs left out (failed or unfinished), JSON list of labels"},
+        {"rmse", "REAL", "root mean square residual, in the quantity's unit"},
+        {"r2", "REAL", "coefficient of determination"},
+        {"aicc", "REAL", "corrected Akaike information criterion (chi^2 based)"},
+        {"chi2", "REAL", "sum of squared residuals in standard errors"},
+        {"loo_rmse", "REAL", "leave-one-job-out prediction error"},
+        {"residuals", "TEXT", "JSON [slip, residual] per job"},
+        {"converged", "INTEGER", "1 when Ceres reported convergence"},
+        {"message", "TEXT", "Ceres's termination message"},
+        {"engine_version", "TEXT", "regolith version"},
+        {"created", "TEXT", "UTC time"}},
+       ", UNIQUE (study_id, group_key, quantity, model)",
+       "",
+       2},
   };
   return t;
 }
@@ -309,24 +335,26 @@ void Store::migrate() {
   Transaction tx(*c_);
   version = this->version();  // another process may have migrated it meanwhile
   if (version == kSchemaVersion) return;
-  // Forward migrations, one block per version; version 1 is the first schema.
-  if (version < 1) {
+  // Forward migrations: each version adds its tables, then its indexes and views.
+  for (int v = version + 1; v <= kSchemaVersion; ++v) {
     for (const Table& t : tables()) {
+      if (t.since != v) continue;
       std::string sql = "CREATE TABLE " + std::string(t.name) + " (";
       for (std::size_t k = 0; k < t.columns.size(); ++k)
         sql += (k ? ", " : "") + std::string(t.columns[k].name) + " " + t.columns[k].type;
       sql += std::string(t.constraints) + ")" + t.options;
       c_->exec(sql);
     }
-    c_->exec(
-        "CREATE INDEX jobs_status ON jobs(status, cost);"
-        "CREATE INDEX study_jobs_job ON study_jobs(job_id);"
-        "CREATE VIEW results_by_job AS SELECT s.name AS study, sj.label, j.id AS job_id, j.status, "
-        "json_extract(j.params, '$.slip') AS slip, json_extract(j.params, '$.gravity') AS gravity, "
-        "json_extract(j.params, '$.load_gravity') AS load_gravity, json_extract(j.params, '$.charge_scale') AS charge_scale, "
-        "json_extract(j.params, '$.fidelity') AS fidelity, json_extract(j.params, '$.seed') AS seed, r.* "
-        "FROM studies s JOIN study_jobs sj ON sj.study_id = s.id JOIN jobs j ON j.id = sj.job_id "
-        "LEFT JOIN results r ON r.job_id = j.id");
+    if (v == 1)
+      c_->exec(
+          "CREATE INDEX jobs_status ON jobs(status, cost);"
+          "CREATE INDEX study_jobs_job ON study_jobs(job_id);"
+          "CREATE VIEW results_by_job AS SELECT s.name AS study, sj.label, j.id AS job_id, j.status, "
+          "json_extract(j.params, '$.slip') AS slip, json_extract(j.params, '$.gravity') AS gravity, "
+          "json_extract(j.params, '$.load_gravity') AS load_gravity, json_extract(j.params, '$.charge_scale') AS charge_scale, "
+          "json_extract(j.params, '$.fidelity') AS fidelity, json_extract(j.params, '$.seed') AS seed, r.* "
+          "FROM studies s JOIN study_jobs sj ON sj.study_id = s.id JOIN jobs j ON j.id = sj.job_id "
+          "LEFT JOIN results r ON r.job_id = j.id");
   }
   c_->exec("DELETE FROM schema_version");
   c_->prepare("INSERT INTO schema_version(version) VALUES (?)").bind(1, kSchemaVersion).run();
@@ -660,6 +688,53 @@ int Store::cancel(const std::string& job, const std::string& study) {
   for (std::int64_t id : ids) c_->prepare("UPDATE jobs SET status = 'cancelled' WHERE id = ?").bind(1, id).run();
   tx.commit();
   return static_cast<int>(ids.size());
+}
+
+std::vector<StudyResult> Store::study_results(const std::string& study) {
+  if (!this->study(study)) throw Error("no study named '" + study + "' (regolith study list shows them)");
+  Statement q = c_->prepare(
+      "SELECT j.id, sj.label, j.params, j.status, coalesce(j.error, ''), r.* FROM studies s JOIN study_jobs sj ON sj.study_id = s.id "
+      "JOIN jobs j ON j.id = sj.job_id LEFT JOIN results r ON r.job_id = j.id WHERE s.name = ? ORDER BY j.id");
+  q.bind(1, study);
+  std::vector<StudyResult> out;
+  while (q.step()) {
+    StudyResult r{q.integer(0), q.text(1), q.text(2), q.text(3), q.text(4), {}};
+    for (int i = 5; i < q.columns(); ++i)
+      if (q.type(i) == SQLITE_FLOAT || q.type(i) == SQLITE_INTEGER) r.numbers[q.column_name(i)] = q.real(i);
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+void Store::put_fits(const std::string& study, const std::vector<FitRow>& rows) {
+  Transaction tx(*c_);
+  const auto s = this->study(study);
+  if (!s) throw Error("no study named '" + study + "'");
+  Statement ins = c_->prepare(
+      "INSERT OR REPLACE INTO fits(study_id, group_key, quantity, model, equation, params, covariance, points, skipped, rmse, r2, "
+      "aicc, chi2, loo_rmse, residuals, converged, message, engine_version, created) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  for (const FitRow& f : rows) {
+    ins.bind_all(s->id, f.group_key, f.quantity, f.model, f.equation, f.params, f.covariance, f.points, f.skipped, f.rmse, f.r2, f.aicc,
+                 f.chi2, f.loo_rmse, f.residuals, f.converged ? 1 : 0, f.message, "regolith 0.1.0", utc_now());
+    ins.run();
+    ins.reset();
+  }
+  tx.commit();
+}
+
+std::vector<FitRow> Store::fits(const std::string& study) {
+  Statement q = c_->prepare(
+      "SELECT f.group_key, f.quantity, f.model, coalesce(f.equation, ''), f.params, coalesce(f.covariance, 'null'), "
+      "coalesce(f.skipped, '[]'), coalesce(f.residuals, '[]'), f.points, f.rmse, f.r2, f.aicc, f.chi2, f.loo_rmse, f.converged, "
+      "coalesce(f.message, '') FROM fits f JOIN studies s ON s.id = f.study_id WHERE s.name = ? ORDER BY f.id");
+  q.bind(1, study);
+  std::vector<FitRow> out;
+  while (q.step())
+    out.push_back({q.text(0), q.text(1), q.text(2), q.text(3), q.text(4), q.text(5), q.text(6), q.text(7),
+                   static_cast<int>(q.integer(8)), q.real(9), q.real(10), q.real(11), q.real(12), q.real(13), q.integer(14) != 0,
+                   q.text(15)});
+  return out;
 }
 
 double Store::pending_cost(const std::string& study) {

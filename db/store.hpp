@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -16,7 +17,7 @@
 
 namespace db {
 
-inline constexpr int kSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 2;  // 2: fits
 
 // The documented schema: every table and column with its meaning (`regolith query --schema`).
 std::string schema_reference();
@@ -67,6 +68,22 @@ struct JobInfo {
   std::string identity, label, status, worker, phase, error, study;
   int attempts = 0, resumes = 0;
   double progress = 0, heartbeat = 0, cost = 0;
+};
+
+// A study's job with its results (numbers empty unless the job is done).
+struct StudyResult {
+  std::int64_t job = 0;
+  std::string label, params, status, error;
+  std::map<std::string, double> numbers;  // every REAL or INTEGER results column
+};
+
+struct FitRow {
+  std::string group_key, quantity, model, equation;
+  std::string params, covariance, skipped, residuals;  // JSON
+  int points = 0;
+  double rmse = 0, r2 = 0, aicc = 0, chi2 = 0, loo_rmse = 0;
+  bool converged = false;
+  std::string message;
 };
 
 struct StudyInfo {
@@ -121,6 +138,11 @@ class Store {
   std::optional<std::vector<std::uint8_t>> bed(const std::string& key);
   void put_bed(const std::string& key, const std::string& spec, const std::vector<std::uint8_t>& state, std::int64_t elements,
                double seconds);
+
+  std::vector<StudyResult> study_results(const std::string& study);
+  // Replaces the study's fits of the same group, quantity and model, in one transaction.
+  void put_fits(const std::string& study, const std::vector<FitRow>& rows);
+  std::vector<FitRow> fits(const std::string& study);
 
   std::vector<StatusCount> counts(const std::string& study);
   std::vector<JobInfo> jobs(const std::string& study, const std::string& status);

@@ -1,6 +1,7 @@
 #include "fitting/fit.hpp"
 
 #include <ceres/ceres.h>
+#include <glog/logging.h>
 
 #include <algorithm>
 #include <cmath>
@@ -225,6 +226,13 @@ std::unique_ptr<Model> wong_reece_model(const Wheel& wheel, Quantity q, const So
 }
 
 FitResult fit(const Model& m, const std::vector<Point>& data, const FitOptions& o) {
+  // Ceres reports through glog; what matters reaches the caller in the result instead.
+  static const bool quiet = [] {
+    FLAGS_minloglevel = google::GLOG_FATAL;
+    FLAGS_logtostderr = true;
+    return true;
+  }();
+  (void)quiet;
   check(m, data);
   if (o.loss != "none" && o.loss != "huber" && o.loss != "cauchy")
     throw std::invalid_argument("loss '" + o.loss + "' must be none, huber or cauchy");

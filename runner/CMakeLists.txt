@@ -9,6 +9,7 @@ add_library(regolith_runner STATIC
   study.cpp
   cli_store.cpp
   cli_run.cpp
+  cli_fit.cpp
   fidelity.cpp
   scene_options.cpp
 )

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   runner::add_wheel_command(app);
   runner::add_store_commands(app);
   runner::add_run_command(app);
+  runner::add_fit_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

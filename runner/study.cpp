@@ -536,6 +536,13 @@ WheelInputs inputs_from_params(const std::string& canonical) {
   return in;
 }
 
+std::map<std::string, std::string> param_texts(const std::string& canonical) {
+  const WheelInputs in = inputs_from_params(canonical);
+  std::map<std::string, std::string> out;
+  for (const ParamDef& d : param_defs()) out[d.key] = show(d.get(in));
+  return out;
+}
+
 Study parse_study(const std::string& text, const std::string& source) {
   Parser p(source);
   toml::table root;
@@ -673,6 +680,8 @@ Study parse_study(const std::string& text, const std::string& source) {
     axes.push_back(std::move(seeds));
   }
 
+  for (const Axis& a : axes)
+    for (const ParamDef* d : a.keys) st.swept.push_back(d->key);
   std::size_t total = 1;
   for (const Axis& a : axes) {
     total *= a.size();

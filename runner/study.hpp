@@ -51,6 +51,7 @@ struct StudyJob {
 
 struct Study {
   std::string name, description, fidelity;
+  std::vector<std::string> swept;  // the [sweep] keys, "seed" for replicates
   std::string text;         // the file as given
   std::vector<StudyJob> jobs;
 };
@@ -64,5 +65,7 @@ std::string canonical_params(const WheelInputs& resolved);
 std::string job_identity(const std::string& canonical);
 // Back from canonical JSON to inputs (every key present). Throws std::invalid_argument.
 WheelInputs inputs_from_params(const std::string& canonical);
+// Every key's value as a study file writes it (numbers in shortest form, strings quoted).
+std::map<std::string, std::string> param_texts(const std::string& canonical);
 
 }  // namespace runner

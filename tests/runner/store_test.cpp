@@ -310,3 +310,42 @@ TEST(Store, AFrozenRunnersJobIsTakenOverAfterItsHeartbeatGoesStale) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Store, FitCompareAndTerramechOnAFinishedStudy) {
+  TempDir dir;
+  const std::string db = dir / "fit.db";
+  ASSERT_EQ(run("study add " + kTiny + " --db " + db).code, 0);
+  // Before any job is done there is nothing to fit.
+  auto r = run("fit tiny --db " + db, true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("no finished jobs"), std::string::npos) << r.out;
+  ASSERT_EQ(run("run --threads 2 --db " + db).code, 0);
+  r = run("fit tiny --model poly,saturating,bekker --quantity dp_over_w,drawbar_pull --db " + db, true);
+  ASSERT_EQ(r.code, 0) << r.out;
+  // Grouped by the study's sweep keys (less slip): two groups.
+  EXPECT_NE(r.out.find("gravity=9.81 charge_scale=0"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("gravity=1.63 charge_scale=1"), std::string::npos) << r.out;
+  // The Earth group is fitted by every model; the tiny study's lunar wheel hops at its
+  // speed (a vertical force near zero over the window), and a job with a standard error of
+  // zero is refused with its name rather than fitted.
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM fits WHERE group_key = 'gravity=9.81 charge_scale=0'")), 2 * 3);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM fits WHERE model = 'bekker' AND group_key = 'gravity=9.81 charge_scale=0' "
+                             "AND json_extract(params, '$.phi') IS NOT NULL")), 2);
+  if (r.out.find("not fitted") != std::string::npos) {
+    EXPECT_NE(r.out.find("cannot be weighted"), std::string::npos) << r.out;
+  }
+  r = run("fit tiny --model poly --by nosuchkey --db " + db, true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("'nosuchkey' is not a study key"), std::string::npos) << r.out;
+  r = run("compare tiny --a gravity=9.81 --b gravity=1.63 --scaling gsl --format json --db " + db);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"gsl_predicted_b\":"), std::string::npos) << r.out;
+  EXPECT_NE(run("compare tiny --a gravity=3.71 --b gravity=1.63 --db " + db).code, 0);
+  r = run("terramech --model wong-reece --soil carrier-lunar --slip 0.2 --format json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"sinkage_m\":"), std::string::npos) << r.out;
+}
+
+}  // namespace
