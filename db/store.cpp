@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <chrono>
 #include <atomic>
 #include <filesystem>
@@ -194,6 +195,33 @@ const std::vector<Table>& tables() {
        ", UNIQUE (study_id, group_key, quantity, model)",
        "",
        2},
+      {"surrogates",
+       "one surrogate per study and quantity: a curve in slip per group, blended linearly across the swept values",
+       {{"id", "INTEGER PRIMARY KEY", "surrogate id"},
+        {"study_id", "INTEGER NOT NULL REFERENCES studies(id) ON DELETE CASCADE", "study"},
+        {"quantity", "TEXT NOT NULL", "drawbar_pull, dp_over_w, torque, t_over_wr or sinkage"},
+        {"axes", "TEXT NOT NULL", "the swept keys it interpolates across, comma separated"},
+        {"loo_job_rmse", "REAL", "leave-one-job-out prediction error, in the quantity's unit"},
+        {"loo_group_rmse", "REAL", "leave-one-group-out prediction error (interpolation across groups)"},
+        {"engine_version", "TEXT", "regolith version"},
+        {"created", "TEXT", "UTC time"}},
+       ", UNIQUE (study_id, quantity)",
+       "",
+       3},
+      {"surrogate_curves",
+       "the curves of a surrogate, one per group",
+       {{"surrogate_id", "INTEGER NOT NULL REFERENCES surrogates(id) ON DELETE CASCADE", "surrogate"},
+        {"group_key", "TEXT NOT NULL", "the group"},
+        {"at", "TEXT NOT NULL", "its values on the axes, comma separated"},
+        {"model", "TEXT NOT NULL", "poly<d> or saturating"},
+        {"params", "TEXT NOT NULL", "parameters, comma separated"},
+        {"covariance", "TEXT", "row-major covariance, comma separated (empty when not available)"},
+        {"slip_min", "REAL", "lowest slip of its jobs"},
+        {"slip_max", "REAL", "highest slip of its jobs"},
+        {"points", "INTEGER", "jobs fitted"}},
+       "",
+       "",
+       3},
   };
   return t;
 }
@@ -734,6 +762,53 @@ std::vector<FitRow> Store::fits(const std::string& study) {
     out.push_back({q.text(0), q.text(1), q.text(2), q.text(3), q.text(4), q.text(5), q.text(6), q.text(7),
                    static_cast<int>(q.integer(8)), q.real(9), q.real(10), q.real(11), q.real(12), q.real(13), q.integer(14) != 0,
                    q.text(15)});
+  return out;
+}
+
+void Store::put_surrogates(const std::string& study, const std::vector<SurrogateRow>& rows) {
+  Transaction tx(*c_);
+  const auto s = this->study(study);
+  if (!s) throw Error("no study named '" + study + "'");
+  for (const SurrogateRow& r : rows) {
+    c_->prepare("DELETE FROM surrogates WHERE study_id = ? AND quantity = ?").bind_all(s->id, r.quantity).run();
+    c_->prepare("INSERT INTO surrogates(study_id, quantity, axes, loo_job_rmse, loo_group_rmse, engine_version, created) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?)")
+        .bind_all(s->id, r.quantity, r.axes, r.loo_job_rmse, r.loo_group_rmse, "regolith 0.1.0", utc_now())
+        .run();
+    const std::int64_t id = c_->last_insert_id();
+    Statement ins = c_->prepare(
+        "INSERT INTO surrogate_curves(surrogate_id, group_key, at, model, params, covariance, slip_min, slip_max, points) "
+        "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)");
+    for (const SurrogateCurveRow& c : r.curves) {
+      ins.bind_all(id, c.group_key, c.at, c.model, c.params, c.covariance, c.slip_min, c.slip_max, c.points);
+      ins.run();
+      ins.reset();
+    }
+  }
+  tx.commit();
+}
+
+std::vector<SurrogateRow> Store::surrogates(const std::string& study) {
+  std::vector<SurrogateRow> out;
+  std::vector<std::int64_t> ids;
+  {
+    Statement q = c_->prepare(
+        "SELECT g.id, g.quantity, g.axes, g.loo_job_rmse, g.loo_group_rmse FROM surrogates g JOIN studies s ON s.id = g.study_id "
+        "WHERE s.name = ? ORDER BY g.id");
+    q.bind(1, study);
+    while (q.step()) {
+      ids.push_back(q.integer(0));
+      out.push_back({q.text(1), q.text(2), q.is_null(3) ? std::nan("") : q.real(3), q.is_null(4) ? std::nan("") : q.real(4), {}});
+    }
+  }
+  for (std::size_t k = 0; k < ids.size(); ++k) {
+    Statement q = c_->prepare(
+        "SELECT group_key, at, model, params, coalesce(covariance, ''), slip_min, slip_max, points FROM surrogate_curves "
+        "WHERE surrogate_id = ? ORDER BY rowid");
+    q.bind(1, ids[k]);
+    while (q.step())
+      out[k].curves.push_back({q.text(0), q.text(1), q.text(2), q.text(3), q.text(4), q.real(5), q.real(6), static_cast<int>(q.integer(7))});
+  }
   return out;
 }
 

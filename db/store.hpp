@@ -17,7 +17,7 @@
 
 namespace db {
 
-inline constexpr int kSchemaVersion = 2;  // 2: fits
+inline constexpr int kSchemaVersion = 3;  // 2: fits, 3: surrogates
 
 // The documented schema: every table and column with its meaning (`regolith query --schema`).
 std::string schema_reference();
@@ -86,6 +86,19 @@ struct FitRow {
   std::string message;
 };
 
+// A surrogate of one quantity: its axes, cross-validated errors and one curve per group.
+// Lists of numbers are comma-separated text with 17 significant digits.
+struct SurrogateCurveRow {
+  std::string group_key, at, model, params, covariance;
+  double slip_min = 0, slip_max = 1;
+  int points = 0;
+};
+struct SurrogateRow {
+  std::string quantity, axes;
+  double loo_job_rmse = 0, loo_group_rmse = 0;
+  std::vector<SurrogateCurveRow> curves;
+};
+
 struct StudyInfo {
   std::int64_t id = 0;
   std::string name, description, fidelity, spec, created;
@@ -143,6 +156,9 @@ class Store {
   // Replaces the study's fits of the same group, quantity and model, in one transaction.
   void put_fits(const std::string& study, const std::vector<FitRow>& rows);
   std::vector<FitRow> fits(const std::string& study);
+  // Replaces the study's surrogate of each quantity given, in one transaction.
+  void put_surrogates(const std::string& study, const std::vector<SurrogateRow>& rows);
+  std::vector<SurrogateRow> surrogates(const std::string& study);
 
   std::vector<StatusCount> counts(const std::string& study);
   std::vector<JobInfo> jobs(const std::string& study, const std::string& status);

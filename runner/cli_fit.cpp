@@ -14,7 +14,9 @@
 #include "db/store.hpp"
 #include "fitting/fit.hpp"
 #include "fitting/terramech.hpp"
+#include "fitting/surrogate.hpp"
 #include "runner/cli.hpp"
+#include "runner/files.hpp"
 #include "runner/json.hpp"
 #include "runner/study.hpp"
 
@@ -395,6 +397,210 @@ void run_terramech(const TerramechCommand& o) {
   if (o.format == "json") std::printf("%s\n", json.str().c_str());
 }
 
+std::string join_numbers(const std::vector<double>& v) {
+  std::string s;
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%.17g", v[k]);
+    s += (k ? "," : "") + std::string(b);
+  }
+  return s;
+}
+
+std::vector<double> split_numbers(const std::string& s) {
+  std::vector<double> v;
+  for (const std::string& t : split(s, ',')) v.push_back(std::stod(t));
+  return v;
+}
+
+const char* unit_of(Quantity q) {
+  switch (q) {
+    case Quantity::drawbar_pull: return "N";
+    case Quantity::torque: return "N m";
+    case Quantity::sinkage: return "m";
+    default: return "-";
+  }
+}
+
+// The study's sweep keys less slip and seed: the surrogate's axes (numbers only).
+std::vector<std::string> surrogate_axes(db::Store& store, const std::string& study) {
+  std::vector<std::string> axes;
+  for (const std::string& k : parse_study(store.study(study)->spec, study).swept) {
+    if (k == "slip" || k == "seed") continue;
+    const ParamDef* d = find_param(k);
+    if (d->kind != ParamDef::Kind::number && d->kind != ParamDef::Kind::integer)
+      throw std::invalid_argument("surrogate: the study sweeps '" + k + "', which is not a number and cannot be interpolated");
+    axes.push_back(k);
+  }
+  return axes;
+}
+
+struct SurrogateCommand {
+  std::string db = "regolith.db", study, quantities = "all", at, format = "table", out;
+  double slip = -2, gravity = -1, load_gravity = -1, charge_scale = -1;
+};
+
+void run_surrogate_build(const SurrogateCommand& o) {
+  db::Store store = db::Store::open(o.db, false);
+  const Loaded l = load(store, o.study);
+  if (l.done.empty()) throw std::invalid_argument("study '" + o.study + "' has no finished jobs (regolith run first)");
+  const std::vector<std::string> axes = surrogate_axes(store, o.study);
+  std::vector<Quantity> qs;
+  if (o.quantities == "all") qs = kQuantities;
+  else
+    for (const std::string& q : split(o.quantities, ',')) qs.push_back(fitting::quantity(q));
+  std::vector<db::SurrogateRow> rows;
+  if (o.format == "table") std::printf("%-12s %6s %14s %14s  %s\n", "quantity", "groups", "LOO job", "LOO group", "curves");
+  Json json;
+  json.begin_array();
+  for (Quantity q : qs) {
+    std::map<std::string, fitting::SurrogateGroup> groups;
+    std::vector<std::string> left;
+    for (const Job& j : l.done) {
+      const fitting::Point p = point(j, q);
+      if (!std::isfinite(p.value) || !(p.se > 0)) {
+        left.push_back(j.r.label);
+        continue;
+      }
+      const std::string key = group_key(j, axes);
+      fitting::SurrogateGroup& g = groups[key];
+      g.key = key;
+      g.at.clear();
+      for (const std::string& a : axes) g.at.push_back(std::stod(j.p.at(a)));
+      g.points.push_back(p);
+    }
+    std::vector<fitting::SurrogateGroup> list;
+    for (auto& [k, g] : groups) list.push_back(g);
+    const fitting::Surrogate s = fitting::Surrogate::build(axes, list, q != Quantity::sinkage);
+    db::SurrogateRow row;
+    row.quantity = fitting::to_string(q);
+    for (std::size_t k = 0; k < axes.size(); ++k) row.axes += (k ? "," : "") + axes[k];
+    row.loo_job_rmse = s.loo_job_rmse(), row.loo_group_rmse = s.loo_group_rmse();
+    std::string models;
+    for (const fitting::SurrogateCurve& c : s.curves()) {
+      row.curves.push_back({c.key, join_numbers(c.at), c.model, join_numbers(c.params), join_numbers(c.covariance), c.slip_min, c.slip_max,
+                            c.points});
+      models += (models.empty() ? "" : "; ") + c.key + ": " + c.model;
+    }
+    rows.push_back(row);
+    if (o.format == "json") {
+      json.begin_object().field("quantity", row.quantity).field("unit", unit_of(q)).field("groups", static_cast<int>(s.curves().size()));
+      json.field("loo_job_rmse", row.loo_job_rmse).field("loo_group_rmse", row.loo_group_rmse).end_object();
+    } else {
+      std::printf("%-12s %6zu %14.4g %14.4g  %s%s\n", row.quantity.c_str(), s.curves().size(), row.loo_job_rmse, row.loo_group_rmse,
+                  models.c_str(), left.empty() ? "" : ("  (left out, no usable standard error: " + std::to_string(left.size()) + " jobs)").c_str());
+    }
+  }
+  json.end_array();
+  store.put_surrogates(o.study, rows);
+  if (o.format == "json") std::printf("%s\n", json.str().c_str());
+  else std::printf("errors in the quantity's unit (N, N m, m, or - for DP/W and T/(W r)); stored in table surrogates\n");
+}
+
+fitting::Surrogate surrogate_of(const db::SurrogateRow& r) {
+  std::vector<fitting::SurrogateCurve> curves;
+  for (const db::SurrogateCurveRow& c : r.curves) {
+    fitting::SurrogateCurve x;
+    x.key = c.group_key, x.model = c.model, x.at = split_numbers(c.at), x.params = split_numbers(c.params);
+    x.covariance = split_numbers(c.covariance), x.slip_min = c.slip_min, x.slip_max = c.slip_max, x.points = c.points;
+    curves.push_back(x);
+  }
+  return fitting::Surrogate(split(r.axes, ','), curves, r.loo_job_rmse, r.loo_group_rmse);
+}
+
+void run_surrogate_query(const SurrogateCommand& o) {
+  if (!(o.slip >= -1 && o.slip <= 1)) throw std::invalid_argument("--slip must be given, within -1 to 1");
+  db::Store store = db::Store::open(o.db, false);
+  const auto rows = store.surrogates(o.study);
+  if (rows.empty()) throw std::invalid_argument("study '" + o.study + "' has no surrogate (regolith surrogate build " + o.study + ")");
+  // Axis values: given, else the study key's default (the gravities default to gravity).
+  std::map<std::string, double> given;
+  if (o.gravity >= 0) given["gravity"] = o.gravity;
+  if (o.load_gravity >= 0) given["load_gravity"] = o.load_gravity;
+  if (o.charge_scale >= 0) given["charge_scale"] = o.charge_scale;
+  for (const std::string& kv : split(o.at, ',')) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || !find_param(kv.substr(0, eq))) throw std::invalid_argument("--at: '" + kv + "' must be key=value of a study key");
+    given[kv.substr(0, eq)] = std::stod(kv.substr(eq + 1));
+  }
+  WheelInputs defaults;
+  apply_fidelity(defaults);
+  Json json;
+  json.begin_object().field("study", o.study).field("slip", o.slip).key("at").begin_object();
+  std::vector<std::string> axes = split(rows.front().axes, ',');
+  std::vector<double> at;
+  for (const std::string& a : axes) {
+    double v;
+    if (given.count(a)) v = given[a];
+    else if ((a == "load_gravity" || a == "bed_gravity") && given.count("gravity")) v = given["gravity"];
+    else v = std::get<double>(find_param(a)->get(defaults));
+    at.push_back(v);
+    json.field(a, v);
+  }
+  json.end_object().key("quantities").begin_object();
+  if (o.format == "table") {
+    std::printf("slip %.3g at", o.slip);
+    for (std::size_t k = 0; k < axes.size(); ++k) std::printf(" %s=%.4g", axes[k].c_str(), at[k]);
+    std::printf("\n");
+  }
+  for (const db::SurrogateRow& r : rows) {
+    const fitting::Surrogate s = surrogate_of(r);
+    const fitting::SurrogatePrediction p = s.predict(o.slip, at);
+    const Quantity q = fitting::quantity(r.quantity);
+    if (o.format == "json") {
+      json.key(r.quantity).begin_object().field("value", p.value).field("se", p.se).field("unit", unit_of(q));
+      json.field("cv_job_rmse", r.loo_job_rmse).field("cv_group_rmse", r.loo_group_rmse).field("extrapolation", p.extrapolation).field("note", p.note).end_object();
+    } else {
+      std::printf("  %-12s %11.5g +- %-9.3g %-4s (CV error %.3g within groups, %.3g across)%s%s\n", r.quantity.c_str(), p.value, p.se,
+                  unit_of(q), r.loo_job_rmse, r.loo_group_rmse, p.extrapolation ? "  EXTRAPOLATION: " : "", p.extrapolation ? p.note.c_str() : "");
+    }
+  }
+  json.end_object().end_object();
+  if (o.format == "json") std::printf("%s\n", json.str().c_str());
+}
+
+void run_surrogate_export(const SurrogateCommand& o) {
+  if (o.out.empty()) throw std::invalid_argument("--out FILE is required");
+  if (o.format != "csv" && o.format != "json") throw std::invalid_argument("--format must be csv or json");
+  db::Store store = db::Store::open(o.db, false);
+  const auto rows = store.surrogates(o.study);
+  if (rows.empty()) throw std::invalid_argument("study '" + o.study + "' has no surrogate (regolith surrogate build " + o.study + ")");
+  std::string csv = "# regolith surrogate of study '" + o.study + "', regolith 0.1.0; value = curve of the group at the slip, se its standard error\n";
+  Json json;
+  json.begin_object().field("study", o.study).field("engine_version", "regolith 0.1.0").key("quantities").begin_array();
+  for (const db::SurrogateRow& r : rows) {
+    char line[256];
+    std::snprintf(line, sizeof line, "# %s: cross-validated error %.4g %s leaving out one job, %.4g leaving out one group\n",
+                  r.quantity.c_str(), r.loo_job_rmse, unit_of(fitting::quantity(r.quantity)), r.loo_group_rmse);
+    csv += line;
+  }
+  const std::vector<std::string> axes = split(rows.front().axes, ',');
+  csv += "quantity,unit,group";
+  for (const std::string& a : axes) csv += "," + a;
+  csv += ",slip,value,se,extrapolation\n";
+  for (const db::SurrogateRow& r : rows) {
+    const fitting::Surrogate s = surrogate_of(r);
+    const char* unit = unit_of(fitting::quantity(r.quantity));
+    json.begin_object().field("quantity", r.quantity).field("unit", unit).field("cv_job_rmse", r.loo_job_rmse).field("cv_group_rmse", r.loo_group_rmse);
+    json.key("rows").begin_array();
+    for (const fitting::SurrogateCurve& c : s.curves())
+      for (int k = 0; k <= 20; ++k) {
+        const double slip = 0.05 * k;
+        const auto p = s.predict(slip, c.at);
+        char b[256];
+        csv += r.quantity + "," + unit + ",\"" + c.key + "\"";
+        for (double v : c.at) std::snprintf(b, sizeof b, ",%.10g", v), csv += b;
+        std::snprintf(b, sizeof b, ",%.3f,%.10g,%.6g,%d\n", slip, p.value, p.se, p.extrapolation ? 1 : 0);
+        csv += b;
+        json.begin_object().field("group", c.key).field("slip", slip).field("value", p.value).field("se", p.se).field("extrapolation", p.extrapolation).end_object();
+      }
+    json.end_array().end_object();
+  }
+  json.end_array().end_object();
+  write_file_atomic(o.out, o.format == "csv" ? csv : json.str() + "\n");
+  std::printf("wrote %s\n", o.out.c_str());
+}
+
 }  // namespace
 
 void add_fit_commands(CLI::App& app) {
@@ -441,6 +647,43 @@ void add_fit_commands(CLI::App& app) {
   cmp->add_option("--scaling", c->scaling, "none or gsl")->capture_default_str();
   cmp->add_option("--format", c->format, "table or json")->check(CLI::IsMember({"table", "json"}))->capture_default_str();
   cmp->callback([c] { run_compare(*c); });
+
+  CLI::App* sg = app.add_subcommand(
+      "surrogate",
+      "Surrogate tables instead of DEM runs: per quantity, a curve in slip per group (the better of the polynomial\n"
+      "and the saturating curve by AICc), blended linearly across the study's other swept values. Its accuracy is\n"
+      "measured by leave-one-job-out and leave-one-group-out cross-validation and stored with it.");
+  sg->require_subcommand(1);
+  auto sb = std::make_shared<SurrogateCommand>();
+  CLI::App* b = sg->add_subcommand("build", "Fit and cross-validate the surrogate of a study; stores it in table surrogates");
+  b->add_option("study", sb->study, "study name")->required();
+  b->add_option("--db", sb->db, "the store")->capture_default_str();
+  b->add_option("--quantity", sb->quantities, "a comma list of quantities, or all")->capture_default_str();
+  b->add_option("--format", sb->format, "table or json")->check(CLI::IsMember({"table", "json"}))->capture_default_str();
+  b->callback([sb] { run_surrogate_build(*sb); });
+  auto sq = std::make_shared<SurrogateCommand>();
+  CLI::App* qy = sg->add_subcommand(
+      "query",
+      "Value +- standard error of every quantity at a slip and swept values; says when the point is an\n"
+      "extrapolation. Unset values take the study key's default (load and bed gravity follow --gravity).\n"
+      "Example: regolith surrogate query earth_vs_moon --slip 0.35 --gravity 3.71");
+  qy->add_option("study", sq->study, "study name")->required();
+  qy->add_option("--db", sq->db, "the store")->capture_default_str();
+  qy->add_option("--slip", sq->slip, "slip, -1 to 1")->required();
+  qy->add_option("--gravity", sq->gravity, "m/s^2");
+  qy->add_option("--load-gravity", sq->load_gravity, "m/s^2");
+  qy->add_option("--charge-scale", sq->charge_scale, "-");
+  qy->add_option("--at", sq->at, "other swept keys, key=value[,key=value]");
+  qy->add_option("--format", sq->format, "table or json")->check(CLI::IsMember({"table", "json"}))->capture_default_str();
+  qy->callback([sq] { run_surrogate_query(*sq); });
+  auto se = std::make_shared<SurrogateCommand>();
+  se->format = "csv";
+  CLI::App* ex = sg->add_subcommand("export", "Write the surrogate as a table a vehicle model can load: every group on a slip grid");
+  ex->add_option("study", se->study, "study name")->required();
+  ex->add_option("--db", se->db, "the store")->capture_default_str();
+  ex->add_option("--format", se->format, "csv or json")->check(CLI::IsMember({"csv", "json"}))->capture_default_str();
+  ex->add_option("--out", se->out, "the file to write")->required();
+  ex->callback([se] { run_surrogate_export(*se); });
 
   auto t = std::make_shared<TerramechCommand>();
   CLI::App* tm = app.add_subcommand(

@@ -37,7 +37,7 @@ void check_recovery(const Model& m, const std::vector<double>& truth, double noi
                     const std::function<void(Point&)>& aux = {}) {
   std::mt19937_64 rng(7);
   const std::size_t k = truth.size();
-  std::vector<double> sum(k, 0), sum2(k, 0), se(k, 0);
+  std::vector<double> sum(k), sum2(k), se(k);
   for (int r = 0; r < reps; ++r) {
     const FitResult f = fit(m, synthetic(m, truth, noise, rng, aux));
     ASSERT_TRUE(f.converged) << m.name() << ": " << f.message;
@@ -192,6 +192,106 @@ TEST(Fit, UnusableDataIsRefusedWithTheReason) {
     EXPECT_NE(std::string(e.what()).find("job 7"), std::string::npos) << e.what();
   }
   EXPECT_THROW(choose_degree(two, false), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace fitting
+
+#include "fitting/surrogate.hpp"
+
+namespace fitting {
+namespace {
+
+// A known traction surface: saturating in slip, linear in gravity.
+double known(double slip, double g) { return (0.30 + 0.02 * g) * (1 - std::exp(-slip / 0.15)) - 0.05; }
+
+std::vector<SurrogateGroup> groups_of(const std::vector<double>& gs, double noise, std::mt19937_64& rng, int per_slip = 1) {
+  std::normal_distribution<double> e(0, noise);
+  std::vector<SurrogateGroup> out;
+  for (double g : gs) {
+    SurrogateGroup grp;
+    grp.key = "gravity=" + std::to_string(g);
+    grp.at = {g};
+    for (int k = 0; k <= 10; ++k)
+      for (int r = 0; r < per_slip; ++r) {
+        Point p;
+        p.slip = 0.1 * k;
+        p.value = known(p.slip, g) + e(rng);
+        p.se = noise;
+        grp.points.push_back(p);
+      }
+    out.push_back(grp);
+  }
+  return out;
+}
+
+TEST(Surrogate, ReproducesItsGroupsAndInterpolatesBetweenThem) {
+  std::mt19937_64 rng(5);
+  const Surrogate s = Surrogate::build({"gravity"}, groups_of({1.63, 3.71, 9.81}, 1e-4, rng), true);
+  for (double slip : {0.05, 0.35, 0.9}) {
+    const auto at_moon = s.predict(slip, {1.63});
+    EXPECT_NEAR(at_moon.value, known(slip, 1.63), 5e-4) << slip;
+    EXPECT_FALSE(at_moon.extrapolation) << at_moon.note;
+    // Between Moon and Mars, and between Mars and Earth: linear in gravity, so exact up to the fits.
+    EXPECT_NEAR(s.predict(slip, {2.5}).value, known(slip, 2.5), 5e-4);
+    EXPECT_NEAR(s.predict(slip, {6.0}).value, known(slip, 6.0), 5e-4);
+    EXPECT_FALSE(s.predict(slip, {6.0}).extrapolation) << s.predict(slip, {6.0}).note;
+  }
+  const auto beyond = s.predict(0.3, {20.0});
+  EXPECT_TRUE(beyond.extrapolation);
+  EXPECT_NE(beyond.note.find("gravity outside"), std::string::npos) << beyond.note;
+  EXPECT_TRUE(s.predict(1.5, {3.71}).extrapolation);
+}
+
+// The reported leave-one-job-out error predicts the error on new jobs within a factor of 2.
+TEST(Surrogate, CrossValidatedErrorMatchesTheErrorOnNewJobs) {
+  std::mt19937_64 rng(9);
+  const double noise = 0.01;
+  const Surrogate s = Surrogate::build({"gravity"}, groups_of({1.63, 3.71, 5.0, 9.81}, noise, rng, 2), true);
+  ASSERT_TRUE(std::isfinite(s.loo_job_rmse()));
+  std::normal_distribution<double> e(0, noise);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double sum = 0;
+  const int n = 2000;
+  const double gs[] = {1.63, 3.71, 5.0, 9.81};
+  for (int k = 0; k < n; ++k) {
+    const double g = gs[k % 4], slip = u(rng);
+    const double err = known(slip, g) + e(rng) - s.predict(slip, {g}).value;
+    sum += err * err;
+  }
+  const double actual = std::sqrt(sum / n);
+  EXPECT_GT(s.loo_job_rmse(), actual / 2);
+  EXPECT_LT(s.loo_job_rmse(), actual * 2);
+  // Leaving a whole group out interpolates across a wider gap: a larger, finite error.
+  EXPECT_TRUE(std::isfinite(s.loo_group_rmse()));
+  EXPECT_GE(s.loo_group_rmse(), 0.5 * s.loo_job_rmse());
+}
+
+TEST(Surrogate, TwoAxesSweptTogetherAreAPlaneNotAGrid) {
+  // Earth, Moon, and the reduced-weight Earth test: (gravity, load gravity).
+  std::mt19937_64 rng(1);
+  const auto surface = [](double slip, double g, double lg) { return (0.2 + 0.01 * g + 0.02 * lg) * (1 - std::exp(-slip / 0.2)); };
+  std::vector<SurrogateGroup> gr;
+  for (auto [g, lg] : std::vector<std::pair<double, double>>{{9.81, 9.81}, {1.63, 1.63}, {9.81, 1.63}}) {
+    SurrogateGroup x;
+    x.key = std::to_string(g) + "/" + std::to_string(lg);
+    x.at = {g, lg};
+    for (int k = 0; k <= 10; ++k) {
+      Point p;
+      p.slip = 0.1 * k;
+      p.value = surface(p.slip, g, lg);
+      p.se = 1e-4;
+      x.points.push_back(p);
+    }
+    gr.push_back(x);
+  }
+  const Surrogate s = Surrogate::build({"gravity", "load_gravity"}, gr, true);
+  // Mars with its own load: inside the triangle, linear in both: exact up to the fits.
+  const auto mars = s.predict(0.4, {3.71, 3.71});
+  EXPECT_NEAR(mars.value, surface(0.4, 3.71, 3.71), 1e-3);
+  EXPECT_FALSE(mars.extrapolation) << mars.note;
+  // A heavier-than-Earth load lies outside the triangle.
+  EXPECT_TRUE(s.predict(0.4, {5.0, 9.0}).extrapolation);
 }
 
 }  // namespace

@@ -153,7 +153,6 @@ TEST(Store, BadStudyFilesChangeNothing) {
   const std::string db = dir / "s.db";
   ASSERT_EQ(run("study add " + kTiny + " --db " + db).code, 0);
   const std::string before = store_bytes(db);
-  const std::string tiny = bytes_of(kTiny);
   const std::vector<std::pair<std::string, std::string>> bad{
       {"[study]\nname = \"b\"\n[run\n", "TOML syntax"},
       {"[study]\nname = \"b\"\n[wheel]\nlug_hieght = 0.01\n", "did you mean 'lug_height'"},
@@ -343,9 +342,49 @@ TEST(Store, FitCompareAndTerramechOnAFinishedStudy) {
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("\"gsl_predicted_b\":"), std::string::npos) << r.out;
   EXPECT_NE(run("compare tiny --a gravity=3.71 --b gravity=1.63 --db " + db).code, 0);
+  // The surrogate: built with its cross-validated errors, queried between the settings
+  // (along the line the study's keys were swept on: charge 1 on the Moon, 0 on Earth), exported.
+  r = run("surrogate build tiny --db " + db, true);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM surrogates")), 5);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM surrogate_curves")), 5 * 2);
+  r = run("surrogate query tiny --slip 0.4 --gravity 5.72 --charge-scale 0.5 --format json --db " + db);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"extrapolation\":false"), std::string::npos) << r.out;
+  r = run("surrogate query tiny --slip 0.4 --gravity 20 --db " + db);
+  EXPECT_NE(r.out.find("EXTRAPOLATION"), std::string::npos) << r.out;
+  ASSERT_EQ(run("surrogate export tiny --format csv --out " + dir / "table.csv" + " --db " + db).code, 0);
+  const std::string table = bytes_of(dir / "table.csv");
+  EXPECT_NE(table.find("quantity,unit,group,gravity,charge_scale,slip,value,se,extrapolation"), std::string::npos) << table;
   r = run("terramech --model wong-reece --soil carrier-lunar --slip 0.2 --format json");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("\"sinkage_m\":"), std::string::npos) << r.out;
+}
+
+}  // namespace
+
+namespace {
+
+// A store of schema 1 (before fits and surrogates) is migrated forward on first use, keeping its data; a
+// read-only query refuses to migrate it.
+TEST(Store, OlderSchemaIsMigratedForward) {
+  TempDir dir;
+  const std::string db = dir / "old.db";
+  ASSERT_EQ(run("study add " + kTiny + " --db " + db).code, 0);
+  {
+    db::Connection c(db, db::Connection::Mode::read_write);
+    c.exec("DROP TABLE fits; DROP TABLE surrogate_curves; DROP TABLE surrogates; DELETE FROM schema_version; "
+           "INSERT INTO schema_version VALUES (1)");
+  }
+  auto r = run("query \"SELECT 1\" --db " + db, true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("needs migrating"), std::string::npos) << r.out;
+  r = run("status --db " + db);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("pending 6"), std::string::npos) << r.out;
+  EXPECT_EQ(number(query(db, "SELECT version FROM schema_version")), 3);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM fits")), 0);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM surrogate_curves")), 0);
 }
 
 }  // namespace
