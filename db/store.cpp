@@ -742,6 +742,15 @@ void Store::put_fits(const std::string& study, const std::vector<FitRow>& rows) 
       "INSERT OR REPLACE INTO fits(study_id, group_key, quantity, model, equation, params, covariance, points, skipped, rmse, r2, "
       "aicc, chi2, loo_rmse, residuals, converged, message, engine_version, created) "
       "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  // A refit may choose another polynomial degree: the group's older polynomial goes.
+  Statement drop = c_->prepare("DELETE FROM fits WHERE study_id = ? AND group_key = ? AND quantity = ? AND model LIKE 'poly%'");
+  for (const FitRow& f : rows) {
+    if (f.model.rfind("poly", 0) == 0) {
+      drop.bind_all(s->id, f.group_key, f.quantity);
+      drop.run();
+      drop.reset();
+    }
+  }
   for (const FitRow& f : rows) {
     ins.bind_all(s->id, f.group_key, f.quantity, f.model, f.equation, f.params, f.covariance, f.points, f.skipped, f.rmse, f.r2, f.aicc,
                  f.chi2, f.loo_rmse, f.residuals, f.converged ? 1 : 0, f.message, "regolith 0.1.0", utc_now());
@@ -760,7 +769,8 @@ std::vector<FitRow> Store::fits(const std::string& study) {
   std::vector<FitRow> out;
   while (q.step())
     out.push_back({q.text(0), q.text(1), q.text(2), q.text(3), q.text(4), q.text(5), q.text(6), q.text(7),
-                   static_cast<int>(q.integer(8)), q.real(9), q.real(10), q.real(11), q.real(12), q.real(13), q.integer(14) != 0,
+                   static_cast<int>(q.integer(8)), q.real(9), q.real(10), q.is_null(11) ? std::nan("") : q.real(11), q.real(12),
+                   q.is_null(13) ? std::nan("") : q.real(13), q.integer(14) != 0,
                    q.text(15)});
   return out;
 }

@@ -120,7 +120,8 @@ class Bekker final : public Model {
 
 class WongReece final : public Model {
  public:
-  WongReece(const Wheel& w, Quantity q, const Soil& fixed) : w_(w), q_(q), fixed_(fixed) {}
+  WongReece(const Wheel& w, Quantity q, const Soil& fixed, double norm_radius)
+      : w_(w), q_(q), fixed_(fixed), r_norm_(norm_radius > 0 ? norm_radius : w.radius) {}
   std::string name() const override { return "wong-reece"; }
   std::string equation() const override {
     return "sigma = (kc/b + kphi) r^n (cos t - cos t1)^n ahead of t_m = (c1 + c2 i) t1, mirrored behind; "
@@ -148,7 +149,7 @@ class WongReece final : public Model {
       case Quantity::drawbar_pull: return f.drawbar_pull;
       case Quantity::dp_over_w: return f.drawbar_pull / x.load;
       case Quantity::torque: return f.torque;
-      case Quantity::t_over_wr: return f.torque / (x.load * w_.radius);
+      case Quantity::t_over_wr: return f.torque / (x.load * r_norm_);
       case Quantity::sinkage: return f.sinkage;
     }
     return 0;
@@ -158,6 +159,7 @@ class WongReece final : public Model {
   Wheel w_;
   Quantity q_;
   Soil fixed_;
+  double r_norm_;
 };
 
 struct Residual {
@@ -221,8 +223,8 @@ std::unique_ptr<Model> bekker(const Wheel& wheel, bool per_load, double cohesion
   for (const Point& x : data) lo = std::min(lo, x.load), hi = std::max(hi, x.load);
   return std::make_unique<Bekker>(wheel, per_load, cohesion, hi > 1.01 * lo);
 }
-std::unique_ptr<Model> wong_reece_model(const Wheel& wheel, Quantity q, const Soil& fixed) {
-  return std::make_unique<WongReece>(wheel, q, fixed);
+std::unique_ptr<Model> wong_reece_model(const Wheel& wheel, Quantity q, const Soil& fixed, double norm_radius) {
+  return std::make_unique<WongReece>(wheel, q, fixed, norm_radius);
 }
 
 FitResult fit(const Model& m, const std::vector<Point>& data, const FitOptions& o) {
@@ -339,7 +341,9 @@ int choose_degree(const std::vector<Point>& data, bool by_cv, const FitOptions& 
   std::set<double> slips;
   for (const Point& x : data) slips.insert(x.slip);
   const int top = std::min<int>(5, static_cast<int>(slips.size()) - 2 - (by_cv ? 1 : 0));
-  if (top < 1) throw std::invalid_argument("a polynomial in slip needs three or more distinct slips (" + std::to_string(slips.size()) + " given)");
+  if (top < 1)
+    throw std::invalid_argument(std::string("choosing a polynomial degree") + (by_cv ? " by leave-one-out" : "") + " needs " +
+                                std::to_string(by_cv ? 4 : 3) + " or more distinct slips (" + std::to_string(slips.size()) + " given)");
   int best = 1;
   double best_score = kInf;
   for (int d = 1; d <= top; ++d) {

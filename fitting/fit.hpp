@@ -57,7 +57,8 @@ std::unique_ptr<Model> saturating();
 std::unique_ptr<Model> bekker(const Wheel& wheel, bool per_load, double cohesion, const std::vector<Point>& data);
 // Wong-Reece: DP (or T, or sinkage) of the wheel under the job's load at its slip, with
 // theta1 solved from the load; fitted kphi, phi, K (n, kc, c, c1, c2 held at `fixed`).
-std::unique_ptr<Model> wong_reece_model(const Wheel& wheel, Quantity q, const Soil& fixed);
+// T/(W r) is normalised by norm_radius (the rim radius, as the jobs report it; 0 = the wheel's).
+std::unique_ptr<Model> wong_reece_model(const Wheel& wheel, Quantity q, const Soil& fixed, double norm_radius = 0);
 
 struct FitOptions {
   std::string loss = "none";  // none, huber or cauchy

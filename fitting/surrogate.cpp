@@ -171,7 +171,7 @@ SurrogatePrediction Surrogate::predict(double slip, const std::vector<double>& a
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     return (local(curves_[a].at) - q).norm() < (local(curves_[b].at) - q).norm();
   });
-  const std::size_t pool = std::min<std::size_t>(nc, 10), m = static_cast<std::size_t>(d) + 1;
+  const std::size_t pool = std::min<std::size_t>(nc, 16), m = static_cast<std::size_t>(d) + 1;
   std::vector<std::size_t> best;
   Eigen::VectorXd best_w;
   double best_cost = std::numeric_limits<double>::infinity();
@@ -202,21 +202,25 @@ SurrogatePrediction Surrogate::predict(double slip, const std::vector<double>& a
   if (best.empty()) best = {order.front()}, best_w = Eigen::VectorXd::Ones(1);
   if (!inside) out.extrapolation = true, out.note += "outside the groups it is blended from; ";
   double var = 0;
+  bool se_known = true;
   std::string from;
   for (std::size_t r = 0; r < best.size(); ++r) {
+    const double w = best_w(static_cast<Eigen::Index>(r));
+    if (std::fabs(w) < 1e-12) continue;  // a curve that does not contribute
     const SurrogateCurve& c = curves_[best[r]];
     const auto [v, se] = evaluate(c, slip);
-    const double w = best_w(static_cast<Eigen::Index>(r));
     out.value += w * v;
-    var += w * w * (std::isfinite(se) ? se * se : 0);
-    if (slip < c.slip_min - 1e-12 || slip > c.slip_max + 1e-12) out.extrapolation = true;
+    if (std::isfinite(se)) var += w * w * se * se;
+    else se_known = false, out.note += "[" + c.key + "] has no standard error (its fit had no covariance); ";
+    if (slip < c.slip_min - 1e-12 || slip > c.slip_max + 1e-12) {
+      out.extrapolation = true;
+      out.note += "slip outside the jobs' slips of [" + c.key + "]; ";
+    }
     char b[64];
     std::snprintf(b, sizeof b, "%.3g x ", w);
     from += (from.empty() ? "" : " + ") + std::string(b) + "[" + c.key + "]";
   }
-  if (out.extrapolation && (slip < curves_[best.front()].slip_min || slip > curves_[best.front()].slip_max))
-    out.note += "slip outside the jobs' slips; ";
-  out.se = std::sqrt(var);
+  out.se = se_known ? std::sqrt(var) : kNaN;
   out.note += "from " + from;
   return out;
 }

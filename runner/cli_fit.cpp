@@ -1,6 +1,7 @@
 // `regolith fit`, `compare` and `terramech`: traction curves fitted to a study's results,
 // two groups of a study side by side (and through the granular scaling law), and the
 // classical terramechanics models evaluated forward.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -94,6 +95,19 @@ fitting::Point point(const Job& j, Quantity q) {
   return x;
 }
 
+// The whole text as a number, or an error naming the option and the text.
+double parse_number(const std::string& text, const std::string& what) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size()) throw std::invalid_argument(what + ": '" + text + "' is not a number");
+  return v;
+}
+
 std::string group_key(const Job& j, const std::vector<std::string>& by) {
   std::string k;
   for (const std::string& b : by) k += (k.empty() ? "" : " ") + b + "=" + j.p.at(b);
@@ -139,6 +153,14 @@ void run_fit(const FitCommand& o) {
   }
   if (o.radius != "rim" && o.radius != "lug-tip") throw std::invalid_argument("--radius must be rim or lug-tip");
   const fitting::Soil held = fitting::builtin_soil(o.soil);
+  if (o.loss != "none" && o.loss != "huber" && o.loss != "cauchy")
+    throw std::invalid_argument("--loss = '" + o.loss + "' must be none, huber or cauchy");
+  int fixed_degree = 0;
+  if (o.degree != "aicc" && o.degree != "cv") {
+    fixed_degree = static_cast<int>(parse_number(o.degree, "--degree"));
+    if (fixed_degree < 1 || fixed_degree > 5 || std::to_string(fixed_degree) != o.degree)
+      throw std::invalid_argument("--degree = '" + o.degree + "' must be aicc, cv or a whole number within 1-5");
+  }
   fitting::FitOptions fo;
   fo.loss = o.loss;
 
@@ -174,15 +196,14 @@ void run_fit(const FitCommand& o) {
       std::vector<std::string> failures;
       try {
         if (models.count("poly"))
-          ms.push_back(fitting::polynomial(o.degree == "aicc" || o.degree == "cv" ? fitting::choose_degree(pts, o.degree == "cv", fo)
-                                                                                 : std::stoi(o.degree)));
+          ms.push_back(fitting::polynomial(fixed_degree == 0 ? fitting::choose_degree(pts, o.degree == "cv", fo) : fixed_degree));
       } catch (const std::exception& e) {
         failures.push_back(std::string("poly: ") + e.what());
       }
       if (models.count("saturating") && q != Quantity::sinkage) ms.push_back(fitting::saturating());
       if (models.count("bekker") && (q == Quantity::drawbar_pull || q == Quantity::dp_over_w))
         ms.push_back(fitting::bekker(wheel, q == Quantity::dp_over_w, o.cohesion >= 0 ? o.cohesion : held.c, pts));
-      if (models.count("wong-reece")) ms.push_back(fitting::wong_reece_model(wheel, q, held));
+      if (models.count("wong-reece")) ms.push_back(fitting::wong_reece_model(wheel, q, held, 0.5 * in.test.wheel.diameter));
       for (const auto& m : ms) {
         fitting::FitResult f;
         try {
@@ -245,10 +266,13 @@ void run_fit(const FitCommand& o) {
                       f.rmse, f.aicc, text.c_str(), f.converged ? "" : "  [Ceres did not converge: ", f.converged ? "" : (f.message + "]").c_str());
         }
       }
-      for (const std::string& e : failures)
+      for (const std::string& e : failures) {
         if (o.format == "table") std::printf("%-36.36s %-12s not fitted: %s\n", key.c_str(), fitting::to_string(q), e.c_str());
+        else json.begin_object().field("group", key).field("quantity", fitting::to_string(q)).field("not_fitted", e).end_object();
+      }
     }
   }
+  for (const std::string& k : l.skipped) json.begin_object().field("skipped_job", k).end_object();
   json.end_array();
   store.put_fits(o.study, rows);
   if (o.format == "json") std::printf("%s\n", json.str().c_str());
@@ -376,7 +400,7 @@ void run_terramech(const TerramechCommand& o) {
     std::printf("%s, load %.4g N; soil kc %.4g, kphi %.4g, n %.3g, c %.4g Pa, phi %.2f deg, K %.4g m\n%6s %12s %12s %10s %12s %10s\n",
                 o.model.c_str(), W, s.kc, s.kphi, s.n, s.c, s.phi * 180 / kPi, s.K, "slip", "sinkage_m", "DP_N", "DP/W", "T_Nm", "T/(W r)");
   for (const std::string& t : split(o.slips, ',')) {
-    const double i = std::stod(t);
+    const double i = parse_number(t, "--slip");
     if (!(i >= -1 && i <= 1)) throw std::invalid_argument("--slip " + t + " must be within -1 to 1");
     double z, dp, torque;
     if (o.model == "bekker") {
@@ -521,19 +545,26 @@ void run_surrogate_query(const SurrogateCommand& o) {
   for (const std::string& kv : split(o.at, ',')) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos || !find_param(kv.substr(0, eq))) throw std::invalid_argument("--at: '" + kv + "' must be key=value of a study key");
-    given[kv.substr(0, eq)] = std::stod(kv.substr(eq + 1));
+    given[kv.substr(0, eq)] = parse_number(kv.substr(eq + 1), "--at " + kv.substr(0, eq));
   }
   WheelInputs defaults;
   apply_fidelity(defaults);
   Json json;
   json.begin_object().field("study", o.study).field("slip", o.slip).key("at").begin_object();
   std::vector<std::string> axes = split(rows.front().axes, ',');
+  for (const auto& [k, v] : given)
+    if (std::find(axes.begin(), axes.end(), k) == axes.end())
+      throw std::invalid_argument(k + " is not swept in study '" + o.study + "', so the surrogate cannot vary it (its axes: " +
+                                  rows.front().axes + ")");
   std::vector<double> at;
   for (const std::string& a : axes) {
     double v;
     if (given.count(a)) v = given[a];
     else if ((a == "load_gravity" || a == "bed_gravity") && given.count("gravity")) v = given["gravity"];
-    else v = std::get<double>(find_param(a)->get(defaults));
+    else {
+      const ParamValue d = find_param(a)->get(defaults);
+      v = std::holds_alternative<double>(d) ? std::get<double>(d) : static_cast<double>(std::get<long long>(d));
+    }
     at.push_back(v);
     json.field(a, v);
   }
@@ -569,10 +600,9 @@ void run_surrogate_export(const SurrogateCommand& o) {
   Json json;
   json.begin_object().field("study", o.study).field("engine_version", "regolith 0.1.0").key("quantities").begin_array();
   for (const db::SurrogateRow& r : rows) {
-    char line[256];
-    std::snprintf(line, sizeof line, "# %s: cross-validated error %.4g %s leaving out one job, %.4g leaving out one group\n",
-                  r.quantity.c_str(), r.loo_job_rmse, unit_of(fitting::quantity(r.quantity)), r.loo_group_rmse);
-    csv += line;
+    const auto either = [](double v) { return std::isfinite(v) ? fmt(v) : std::string("not available"); };
+    csv += "# " + r.quantity + ": cross-validated error (" + unit_of(fitting::quantity(r.quantity)) + ") " + either(r.loo_job_rmse) +
+           " leaving out one job, " + either(r.loo_group_rmse) + " leaving out one group\n";
   }
   const std::vector<std::string> axes = split(rows.front().axes, ',');
   csv += "quantity,unit,group";
@@ -592,7 +622,9 @@ void run_surrogate_export(const SurrogateCommand& o) {
         for (double v : c.at) std::snprintf(b, sizeof b, ",%.10g", v), csv += b;
         std::snprintf(b, sizeof b, ",%.3f,%.10g,%.6g,%d\n", slip, p.value, p.se, p.extrapolation ? 1 : 0);
         csv += b;
-        json.begin_object().field("group", c.key).field("slip", slip).field("value", p.value).field("se", p.se).field("extrapolation", p.extrapolation).end_object();
+        json.begin_object().field("group", c.key);
+        for (std::size_t a = 0; a < axes.size(); ++a) json.field(axes[a], c.at[a]);
+        json.field("slip", slip).field("value", p.value).field("se", p.se).field("extrapolation", p.extrapolation).end_object();
       }
     json.end_array().end_object();
   }

@@ -119,6 +119,14 @@ TEST(Terramech, WongReeceForcesAgreeWithAnIndependentQuadrature) {
   EXPECT_NEAR(f.vertical, W, 1e-6 * std::fabs(W));
   EXPECT_NEAR(f.drawbar_pull, DP, 1e-6 * std::fabs(DP));
   EXPECT_NEAR(f.torque, T, 1e-6 * std::fabs(T));
+  // The stresses themselves, written out here from Wong and Reece: ahead of theta_m and behind it.
+  const double k = (s.kc / b + s.kphi) * std::pow(r, s.n), tm0 = (s.c1 + s.c2 * slip) * theta1;
+  const double front = 0.8 * theta1, rear = 0.5 * tm0;
+  EXPECT_NEAR(sigma(front), k * std::pow(std::cos(front) - std::cos(theta1), s.n), 1e-9 * sigma(front));
+  const double mapped = theta1 - rear / tm0 * (theta1 - tm0);
+  EXPECT_NEAR(sigma(rear), k * std::pow(std::cos(mapped) - std::cos(theta1), s.n), 1e-9 * sigma(rear));
+  const double j = r * ((theta1 - rear) - (1 - slip) * (std::sin(theta1) - std::sin(rear)));
+  EXPECT_NEAR(tau(rear), (s.c + sigma(rear) * std::tan(s.phi)) * (1 - std::exp(-j / s.K)), 1e-9 * tau(rear));
   // The stress peaks at theta_m = (c1 + c2 i) theta1 and vanishes at both ends.
   EXPECT_NEAR(sigma(theta1), 0, 1e-9);
   EXPECT_NEAR(sigma(0), 0, 1e-9);
@@ -150,6 +158,11 @@ TEST(Terramech, BekkerStaticSinkageOfCarriersLunarSoil) {
   const double z0 = std::pow(3 * W / (2 * (1400 + 0.16 * 820e3) * std::sqrt(0.22)), 2.0 / 3.0);
   EXPECT_NEAR(bekker_static_sinkage(s, w, W), z0, 1e-15);
   EXPECT_NEAR(z0, 6.0e-3, 0.1e-3);
+  // And away from n = 1.
+  Soil soft = s;
+  soft.n = 0.8;
+  EXPECT_NEAR(bekker_static_sinkage(soft, w, W),
+              std::pow(3 * W / (2.2 * (1400 + 0.16 * 820e3) * std::sqrt(0.22)), 2.0 / 2.6), 1e-15);
   // Compaction resistance b (kc/b + kphi) z^2 / 2 at n = 1.
   EXPECT_NEAR(bekker_compaction(s, w, z0), 0.16 * (1400 / 0.16 + 820e3) * z0 * z0 / 2, 1e-12);
   // Thrust saturates at A c + W tan(phi) for large slip L / K.
@@ -243,7 +256,8 @@ TEST(Surrogate, ReproducesItsGroupsAndInterpolatesBetweenThem) {
   EXPECT_TRUE(s.predict(1.5, {3.71}).extrapolation);
 }
 
-// The reported leave-one-job-out error predicts the error on new jobs within a factor of 2.
+// The reported leave-one-job-out error predicts the error on new jobs, at any gravity between
+// the groups', within a factor of 2.
 TEST(Surrogate, CrossValidatedErrorMatchesTheErrorOnNewJobs) {
   std::mt19937_64 rng(9);
   const double noise = 0.01;
@@ -253,9 +267,10 @@ TEST(Surrogate, CrossValidatedErrorMatchesTheErrorOnNewJobs) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   double sum = 0;
   const int n = 2000;
-  const double gs[] = {1.63, 3.71, 5.0, 9.81};
+  // New jobs anywhere between the groups: the blend between curves is part of the error.
+  std::uniform_real_distribution<double> between(1.63, 9.81);
   for (int k = 0; k < n; ++k) {
-    const double g = gs[k % 4], slip = u(rng);
+    const double g = between(rng), slip = u(rng);
     const double err = known(slip, g) + e(rng) - s.predict(slip, {g}).value;
     sum += err * err;
   }
@@ -292,6 +307,20 @@ TEST(Surrogate, TwoAxesSweptTogetherAreAPlaneNotAGrid) {
   EXPECT_FALSE(mars.extrapolation) << mars.note;
   // A heavier-than-Earth load lies outside the triangle.
   EXPECT_TRUE(s.predict(0.4, {5.0, 9.0}).extrapolation);
+}
+
+TEST(Surrogate, KeysSweptTogetherAreOneDirection) {
+  // Charge swept with gravity (zero on Earth, one on the Moon): the groups lie on a line.
+  std::mt19937_64 rng(2);
+  std::vector<SurrogateGroup> gr = groups_of({1.63, 5.0, 9.81}, 1e-4, rng);
+  for (SurrogateGroup& g : gr) g.at.push_back((9.81 - g.at[0]) / 8.18);
+  const Surrogate s = Surrogate::build({"gravity", "charge_scale"}, gr, true);
+  const auto on = s.predict(0.3, {3.71, (9.81 - 3.71) / 8.18});
+  EXPECT_FALSE(on.extrapolation) << on.note;
+  EXPECT_NEAR(on.value, known(0.3, 3.71), 5e-4);
+  const auto off = s.predict(0.3, {3.71, 0.0});
+  EXPECT_TRUE(off.extrapolation);
+  EXPECT_NE(off.note.find("off the groups' span"), std::string::npos) << off.note;
 }
 
 }  // namespace
