@@ -20,6 +20,7 @@
 #include "runner/files.hpp"
 #include "runner/json.hpp"
 #include "runner/study.hpp"
+#include "runner/text.hpp"
 
 namespace runner {
 namespace {
@@ -30,14 +31,7 @@ using fitting::Quantity;
 const std::vector<Quantity> kQuantities{Quantity::drawbar_pull, Quantity::dp_over_w, Quantity::torque, Quantity::t_over_wr,
                                         Quantity::sinkage};
 
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string item;
-  std::istringstream in(s);
-  while (std::getline(in, item, sep))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
+std::vector<std::string> split_list(const std::string& s, char sep) { return split(s, sep, false); }
 
 // A study's finished jobs, with the values of their parameters as text.
 struct Job {
@@ -95,19 +89,6 @@ fitting::Point point(const Job& j, Quantity q) {
   return x;
 }
 
-// The whole text as a number, or an error naming the option and the text.
-double parse_number(const std::string& text, const std::string& what) {
-  std::size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size()) throw std::invalid_argument(what + ": '" + text + "' is not a number");
-  return v;
-}
-
 std::string group_key(const Job& j, const std::vector<std::string>& by) {
   std::string k;
   for (const std::string& b : by) k += (k.empty() ? "" : " ") + b + "=" + j.p.at(b);
@@ -132,7 +113,7 @@ void run_fit(const FitCommand& o) {
   if (l.done.empty()) throw std::invalid_argument("study '" + o.study + "' has no finished jobs to fit (regolith run first)");
   std::vector<std::string> by;
   if (!o.by.empty()) {
-    by = split(o.by, ',');
+    by = split_list(o.by, ',');
     for (const std::string& b : by)
       if (!find_param(b)) throw std::invalid_argument("--by: '" + b + "' is not a study key (regolith study keys lists them)");
   } else {
@@ -144,9 +125,9 @@ void run_fit(const FitCommand& o) {
   std::vector<Quantity> qs;
   if (o.quantities == "all") qs = kQuantities;
   else
-    for (const std::string& q : split(o.quantities, ',')) qs.push_back(fitting::quantity(q));
+    for (const std::string& q : split_list(o.quantities, ',')) qs.push_back(fitting::quantity(q));
   std::set<std::string> models;
-  for (const std::string& m : split(o.models == "all" ? "poly,saturating,bekker,wong-reece" : o.models, ',')) {
+  for (const std::string& m : split_list(o.models == "all" ? "poly,saturating,bekker,wong-reece" : o.models, ',')) {
     if (m != "poly" && m != "saturating" && m != "bekker" && m != "wong-reece")
       throw std::invalid_argument("--model: '" + m + "' must be poly, saturating, bekker, wong-reece or all");
     models.insert(m);
@@ -282,7 +263,7 @@ void run_fit(const FitCommand& o) {
 // Jobs whose parameters match every "key=value" of a selector.
 std::vector<const Job*> select(const Loaded& l, const std::string& selector, const std::string& option) {
   std::vector<std::pair<std::string, std::string>> want;
-  for (const std::string& kv : split(selector, ',')) {
+  for (const std::string& kv : split_list(selector, ',')) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos) throw std::invalid_argument(option + ": '" + kv + "' must be key=value");
     const std::string k = kv.substr(0, eq);
@@ -399,7 +380,7 @@ void run_terramech(const TerramechCommand& o) {
   if (o.format == "table")
     std::printf("%s, load %.4g N; soil kc %.4g, kphi %.4g, n %.3g, c %.4g Pa, phi %.2f deg, K %.4g m\n%6s %12s %12s %10s %12s %10s\n",
                 o.model.c_str(), W, s.kc, s.kphi, s.n, s.c, s.phi * 180 / kPi, s.K, "slip", "sinkage_m", "DP_N", "DP/W", "T_Nm", "T/(W r)");
-  for (const std::string& t : split(o.slips, ',')) {
+  for (const std::string& t : split_list(o.slips, ',')) {
     const double i = parse_number(t, "--slip");
     if (!(i >= -1 && i <= 1)) throw std::invalid_argument("--slip " + t + " must be within -1 to 1");
     double z, dp, torque;
@@ -433,7 +414,7 @@ std::string join_numbers(const std::vector<double>& v) {
 
 std::vector<double> split_numbers(const std::string& s) {
   std::vector<double> v;
-  for (const std::string& t : split(s, ',')) v.push_back(std::stod(t));
+  for (const std::string& t : split_list(s, ',')) v.push_back(std::stod(t));
   return v;
 }
 
@@ -472,7 +453,7 @@ void run_surrogate_build(const SurrogateCommand& o) {
   std::vector<Quantity> qs;
   if (o.quantities == "all") qs = kQuantities;
   else
-    for (const std::string& q : split(o.quantities, ',')) qs.push_back(fitting::quantity(q));
+    for (const std::string& q : split_list(o.quantities, ',')) qs.push_back(fitting::quantity(q));
   std::vector<db::SurrogateRow> rows;
   if (o.format == "table") std::printf("%-12s %6s %14s %14s  %s\n", "quantity", "groups", "LOO job", "LOO group", "curves");
   Json json;
@@ -529,7 +510,7 @@ fitting::Surrogate surrogate_of(const db::SurrogateRow& r) {
     x.covariance = split_numbers(c.covariance), x.slip_min = c.slip_min, x.slip_max = c.slip_max, x.points = c.points;
     curves.push_back(x);
   }
-  return fitting::Surrogate(split(r.axes, ','), curves, r.loo_job_rmse, r.loo_group_rmse);
+  return fitting::Surrogate(split_list(r.axes, ','), curves, r.loo_job_rmse, r.loo_group_rmse);
 }
 
 void run_surrogate_query(const SurrogateCommand& o) {
@@ -542,7 +523,7 @@ void run_surrogate_query(const SurrogateCommand& o) {
   if (o.gravity >= 0) given["gravity"] = o.gravity;
   if (o.load_gravity >= 0) given["load_gravity"] = o.load_gravity;
   if (o.charge_scale >= 0) given["charge_scale"] = o.charge_scale;
-  for (const std::string& kv : split(o.at, ',')) {
+  for (const std::string& kv : split_list(o.at, ',')) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos || !find_param(kv.substr(0, eq))) throw std::invalid_argument("--at: '" + kv + "' must be key=value of a study key");
     given[kv.substr(0, eq)] = parse_number(kv.substr(eq + 1), "--at " + kv.substr(0, eq));
@@ -551,7 +532,7 @@ void run_surrogate_query(const SurrogateCommand& o) {
   apply_fidelity(defaults);
   Json json;
   json.begin_object().field("study", o.study).field("slip", o.slip).key("at").begin_object();
-  std::vector<std::string> axes = split(rows.front().axes, ',');
+  std::vector<std::string> axes = split_list(rows.front().axes, ',');
   for (const auto& [k, v] : given)
     if (std::find(axes.begin(), axes.end(), k) == axes.end())
       throw std::invalid_argument(k + " is not swept in study '" + o.study + "', so the surrogate cannot vary it (its axes: " +
@@ -604,7 +585,7 @@ void run_surrogate_export(const SurrogateCommand& o) {
     csv += "# " + r.quantity + ": cross-validated error (" + unit_of(fitting::quantity(r.quantity)) + ") " + either(r.loo_job_rmse) +
            " leaving out one job, " + either(r.loo_group_rmse) + " leaving out one group\n";
   }
-  const std::vector<std::string> axes = split(rows.front().axes, ',');
+  const std::vector<std::string> axes = split_list(rows.front().axes, ',');
   csv += "quantity,unit,group";
   for (const std::string& a : axes) csv += "," + a;
   csv += ",slip,value,se,extrapolation\n";

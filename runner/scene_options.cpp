@@ -1,33 +1,11 @@
 #include "runner/scene_options.hpp"
 
 #include <cstdio>
-#include <sstream>
 #include <stdexcept>
 
+#include "runner/text.hpp"
+
 namespace runner {
-namespace {
-
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  std::string cur;
-  std::istringstream in(s);
-  while (std::getline(in, cur, sep)) out.push_back(cur);
-  return out;
-}
-
-double number(const std::string& s, const std::string& what) {
-  std::size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(s, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != s.size()) throw std::invalid_argument(what + ": '" + s + "' is not a number");
-  return v;
-}
-
-}  // namespace
 
 dem::scenes::Gsd parse_gsd(const std::string& text) {
   if (text == "li2010-scaled") return dem::scenes::Gsd::li2010_scaled();
@@ -36,7 +14,7 @@ dem::scenes::Gsd parse_gsd(const std::string& text) {
     const std::vector<std::string> dp = split(item, ':');
     if (dp.size() != 2)
       throw std::invalid_argument("gsd (--gsd): '" + item + "' must be diameter_mm:percent_passing (or use li2010-scaled)");
-    pts.push_back({number(dp[0], "gsd (--gsd) diameter") * 1e-3, number(dp[1], "gsd (--gsd) percent passing")});
+    pts.push_back({parse_number(dp[0], "gsd (--gsd) diameter") * 1e-3, parse_number(dp[1], "gsd (--gsd) percent passing")});
   }
   return dem::scenes::Gsd(pts);
 }
@@ -46,12 +24,12 @@ dem::scenes::ShapeTemplate parse_template(const std::string& text, const std::st
   if (parts.empty()) throw std::invalid_argument("shape template (--shape-template): empty");
   dem::scenes::ShapeTemplate t;
   t.name = name;
-  t.centre = number(parts[0], "shape template (--shape-template) centre fraction");
+  t.centre = parse_number(parts[0], "shape template (--shape-template) centre fraction");
   for (std::size_t k = 1; k < parts.size(); ++k) {
     const std::vector<std::string> a = split(parts[k], '/');
     if (a.size() != 3) throw std::invalid_argument("shape template (--shape-template): '" + parts[k] + "' must be angle_deg/distance/radius");
-    t.lobes.push_back({number(a[0], "shape template angle"), number(a[1], "shape template distance"),
-                       number(a[2], "shape template radius")});
+    t.lobes.push_back({parse_number(a[0], "shape template angle"), parse_number(a[1], "shape template distance"),
+                       parse_number(a[2], "shape template radius")});
   }
   dem::scenes::validate(t);
   return t;
