@@ -473,7 +473,7 @@ void run_jobs(const RunOptions& o) {
     std::string eta = "-";
     if (finished > 0 && remaining > 0) eta = duration(elapsed / (finished + running_cost) * (remaining - running_cost));
     char totals[256];
-    std::snprintf(totals, sizeof totals, "jobs %d/%d done, %d failed, %d running, ETA %s, %.3g element-steps/s, %s elapsed",
+    std::snprintf(totals, sizeof totals, "jobs %d/%d done, %d failed attempts, %d running, ETA %s, %.3g element-steps/s, %s elapsed",
                   done_before + sh.done, total, sh.failed, running, eta.c_str(), rate, duration(elapsed).c_str());
     if (tty) {
       for (int k = 0; k < drawn; ++k) std::fprintf(stderr, "\033[1A\033[2K");
@@ -530,7 +530,7 @@ void run_jobs(const RunOptions& o) {
   for (std::thread& t : threads) t.join();
   draw(true);
   const double overhead = sh.job_seconds > 0 ? 100 * sh.store_seconds / sh.job_seconds : 0;
-  std::fprintf(stderr, "regolith run: %d done, %d failed, %d stopped and queued again; store time %.2f s of %.1f s job time (%.2f %%)\n",
+  std::fprintf(stderr, "regolith run: %d done, %d failed attempts, %d stopped and queued again; store time %.2f s of %.1f s job time (%.2f %%)\n",
                sh.done, sh.failed, sh.stopped, sh.store_seconds, sh.job_seconds, overhead);
   if (g_stop) g_exit_code = 130;
   else if (sh.failed > 0) g_exit_code = 1;
