@@ -160,7 +160,9 @@ SurrogatePrediction Surrogate::predict(double slip, const std::vector<double>& a
     basis = svd.matrixV().leftCols(svd.rank());
   }
   const int d = static_cast<int>(basis.cols());
-  const auto local = [&](const std::vector<double>& x) -> Eigen::VectorXd { return basis.transpose() * (coord(x) - mean); };
+  // Every group's position in the span, once.
+  std::vector<Eigen::VectorXd> pos;
+  for (const SurrogateCurve& c : curves_) pos.push_back(basis.transpose() * (coord(c.at) - mean));
   const Eigen::VectorXd q = basis.transpose() * (coord(at) - mean);
   if (nl > 0 && ((coord(at) - mean) - basis * q).norm() > 1e-3)  // 0.1 % of the spread
     out.extrapolation = true, out.note += "off the groups' span (their keys were swept together); ";
@@ -169,7 +171,7 @@ SurrogatePrediction Surrogate::predict(double slip, const std::vector<double>& a
   std::vector<std::size_t> order(nc);
   std::iota(order.begin(), order.end(), 0);
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return (local(curves_[a].at) - q).norm() < (local(curves_[b].at) - q).norm();
+    return (pos[a] - q).norm() < (pos[b] - q).norm();
   });
   const std::size_t pool = std::min<std::size_t>(nc, 16), m = static_cast<std::size_t>(d) + 1;
   std::vector<std::size_t> best;
@@ -186,7 +188,7 @@ SurrogatePrediction Surrogate::predict(double slip, const std::vector<double>& a
     Eigen::MatrixXd A(static_cast<Eigen::Index>(m), static_cast<Eigen::Index>(m));
     for (std::size_t r = 0; r < m; ++r) {
       A(0, static_cast<Eigen::Index>(r)) = 1;
-      if (d > 0) A.block(1, static_cast<Eigen::Index>(r), d, 1) = local(curves_[set[r]].at) - q;
+      if (d > 0) A.block(1, static_cast<Eigen::Index>(r), d, 1) = pos[set[r]] - q;
     }
     // Barycentric weights: sum to 1, reproduce q.
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(m));
@@ -196,7 +198,7 @@ SurrogatePrediction Surrogate::predict(double slip, const std::vector<double>& a
     const Eigen::VectorXd w = lu.solve(rhs);
     const bool ok = w.minCoeff() >= -1e-9;
     double cost = 0;
-    for (std::size_t r : set) cost += (local(curves_[r].at) - q).norm();
+    for (std::size_t r : set) cost += (pos[r] - q).norm();
     if ((ok && !inside) || (ok == inside && cost < best_cost)) best = set, best_w = w, best_cost = cost, inside = ok;
   } while (std::prev_permutation(pick.begin(), pick.end()));
   if (best.empty()) best = {order.front()}, best_w = Eigen::VectorXd::Ones(1);

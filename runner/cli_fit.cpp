@@ -43,17 +43,14 @@ struct Job {
 struct Loaded {
   std::vector<Job> done;
   std::vector<std::string> skipped;  // labels of jobs not done, with their status
-  std::vector<std::string> varying;  // keys whose values differ between the jobs
 };
 
 Loaded load(db::Store& store, const std::string& study) {
   Loaded l;
-  std::map<std::string, std::set<std::string>> values;
   for (db::StudyResult& r : store.study_results(study)) {
     Job j;
-    j.p = param_texts(r.params);
-    for (const auto& [k, v] : j.p) values[k].insert(v);
     const WheelInputs in = inputs_from_params(r.params);
+    j.p = param_texts(in);
     j.slip = in.test.slip;
     j.rim = 0.5 * in.test.wheel.diameter;
     if (r.status != "done") {
@@ -63,8 +60,6 @@ Loaded load(db::Store& store, const std::string& study) {
     j.r = std::move(r);
     l.done.push_back(std::move(j));
   }
-  for (const auto& [k, v] : values)
-    if (v.size() > 1) l.varying.push_back(k);
   return l;
 }
 

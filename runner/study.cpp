@@ -536,8 +536,7 @@ WheelInputs inputs_from_params(const std::string& canonical) {
   return in;
 }
 
-std::map<std::string, std::string> param_texts(const std::string& canonical) {
-  const WheelInputs in = inputs_from_params(canonical);
+std::map<std::string, std::string> param_texts(const WheelInputs& in) {
   std::map<std::string, std::string> out;
   for (const ParamDef& d : param_defs()) out[d.key] = show(d.get(in));
   return out;

@@ -66,6 +66,6 @@ std::string job_identity(const std::string& canonical);
 // Back from canonical JSON to inputs (every key present). Throws std::invalid_argument.
 WheelInputs inputs_from_params(const std::string& canonical);
 // Every key's value as a study file writes it (numbers in shortest form, strings quoted).
-std::map<std::string, std::string> param_texts(const std::string& canonical);
+std::map<std::string, std::string> param_texts(const WheelInputs& in);
 
 }  // namespace runner
