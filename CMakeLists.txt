@@ -41,6 +41,7 @@ find_library(XXHASH_LIBRARY xxhash REQUIRED)
 add_subdirectory(dem)
 add_subdirectory(db)
 add_subdirectory(fitting)
+add_subdirectory(reports)
 add_subdirectory(runner)
 
 if(REGOLITH_BUILD_TESTS)

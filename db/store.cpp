@@ -19,6 +19,7 @@ struct Column {
   const char* name;
   const char* type;
   const char* doc;
+  int since = 1;  // the schema version that added it to an older table
 };
 
 struct Table {
@@ -80,6 +81,17 @@ std::vector<Column> result_columns() {
   c.insert(c.end(), rest.begin(), rest.end());
   return c;
 }
+
+}  // namespace
+
+std::vector<std::pair<std::string, std::string>> result_column_docs() {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const Column& c : result_columns())
+    if (std::string(c.name) != "job_id") out.emplace_back(c.name, c.doc);
+  return out;
+}
+
+namespace {
 
 const std::vector<Table>& tables() {
   static const std::vector<Table> t{
@@ -148,7 +160,9 @@ const std::vector<Table>& tables() {
         {"elements", "INTEGER", "element count"},
         {"element_data", "BLOB", "float32 little-endian x, y, r, vx, vy per element"},
         {"contacts", "INTEGER", "contact count"},
-        {"contact_data", "BLOB", "float32 little-endian x, y, fx, fy per contact (N/m)"}},
+        {"contact_data", "BLOB", "float32 little-endian x, y, fx, fy per contact (N/m)"},
+        {"element_body", "BLOB", "int32 little-endian body of each element (the wheel is the last body)", 4},
+        {"contact_pairs", "BLOB", "int32 little-endian a, b per contact: its elements; b < 0 a capsule of body -1 - b (wall, rim, lug)", 4}},
        ", PRIMARY KEY (job_id, idx)",
        ""},
       {"checkpoints",
@@ -366,10 +380,16 @@ void Store::migrate() {
   // Forward migrations: each version adds its tables, then its indexes and views.
   for (int v = version + 1; v <= kSchemaVersion; ++v) {
     for (const Table& t : tables()) {
+      if (t.since < v) {  // an older table: the columns this version adds
+        for (const Column& col : t.columns)
+          if (col.since == v) c_->exec("ALTER TABLE " + std::string(t.name) + " ADD COLUMN " + col.name + " " + col.type);
+        continue;
+      }
       if (t.since != v) continue;
       std::string sql = "CREATE TABLE " + std::string(t.name) + " (";
-      for (std::size_t k = 0; k < t.columns.size(); ++k)
-        sql += (k ? ", " : "") + std::string(t.columns[k].name) + " " + t.columns[k].type;
+      bool first = true;
+      for (const Column& col : t.columns)  // the columns of later versions come with their ALTER TABLE
+        if (col.since <= v) sql += (first ? "" : ", ") + std::string(col.name) + " " + col.type, first = false;
       sql += std::string(t.constraints) + ")" + t.options;
       c_->exec(sql);
     }
@@ -592,11 +612,12 @@ bool Store::finish(std::int64_t job, const std::string& token, const ResultRow& 
   }
   Statement sn = c_->prepare(
       "INSERT INTO snapshots(job_id, idx, t_s, wheel_x_m, wheel_y_m, wheel_angle_rad, elements, element_data, contacts, "
-      "contact_data) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "contact_data, element_body, contact_pairs) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   for (std::size_t k = 0; k < snapshots.size(); ++k) {
     const SnapshotRow& r = snapshots[k];
     sn.bind_all(job, static_cast<std::int64_t>(k), r.t, r.wheel_x, r.wheel_y, r.wheel_angle, r.elements,
-                std::span<const std::uint8_t>(r.element_data), r.contacts, std::span<const std::uint8_t>(r.contact_data));
+                std::span<const std::uint8_t>(r.element_data), r.contacts, std::span<const std::uint8_t>(r.contact_data),
+                std::span<const std::uint8_t>(r.element_body), std::span<const std::uint8_t>(r.contact_pairs));
     sn.run();
     sn.reset();
   }
@@ -729,6 +750,47 @@ std::vector<StudyResult> Store::study_results(const std::string& study) {
     StudyResult r{q.integer(0), q.text(1), q.text(2), q.text(3), q.text(4), {}};
     for (int i = 5; i < q.columns(); ++i)
       if (q.type(i) == SQLITE_FLOAT || q.type(i) == SQLITE_INTEGER) r.numbers[q.column_name(i)] = q.real(i);
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+std::vector<FitParameter> Store::fit_parameters(const std::string& study) {
+  Statement q = c_->prepare(
+      "SELECT f.group_key, f.quantity, f.model, p.key, json_extract(p.value, '$[0]'), json_extract(p.value, '$[1]'), "
+      "json_extract(p.value, '$[2]') FROM studies s JOIN fits f ON f.study_id = s.id, json_each(f.params) p WHERE s.name = ? "
+      "ORDER BY f.group_key, f.quantity, f.model, p.id");
+  q.bind(1, study);
+  std::vector<FitParameter> out;
+  while (q.step()) {
+    FitParameter f{q.text(0), q.text(1), q.text(2), q.text(3), q.text(6), q.real(4), q.real(5)};
+    if (q.type(5) == SQLITE_NULL) f.se = std::nan("");
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+std::vector<SeriesRow> Store::series(std::int64_t job) {
+  Statement q = c_->prepare(
+      "SELECT t_s, x_m, drawbar_pull_N, vertical_N, torque_Nm, torque_paper_Nm, sinkage_m, lug_sinkage_m, slip FROM series "
+      "WHERE job_id = ? ORDER BY idx");
+  q.bind(1, job);
+  std::vector<SeriesRow> out;
+  while (q.step()) out.push_back({q.real(0), q.real(1), q.real(2), q.real(3), q.real(4), q.real(5), q.real(6), q.real(7), q.real(8)});
+  return out;
+}
+
+std::vector<SnapshotRow> Store::snapshots(std::int64_t job) {
+  Statement q = c_->prepare(
+      "SELECT t_s, wheel_x_m, wheel_y_m, wheel_angle_rad, elements, contacts, element_data, contact_data, element_body, contact_pairs "
+      "FROM snapshots WHERE job_id = ? ORDER BY idx");
+  q.bind(1, job);
+  std::vector<SnapshotRow> out;
+  while (q.step()) {
+    SnapshotRow r;
+    r.t = q.real(0), r.wheel_x = q.real(1), r.wheel_y = q.real(2), r.wheel_angle = q.real(3);
+    r.elements = q.integer(4), r.contacts = q.integer(5);
+    r.element_data = q.blob(6), r.contact_data = q.blob(7), r.element_body = q.blob(8), r.contact_pairs = q.blob(9);
     out.push_back(std::move(r));
   }
   return out;

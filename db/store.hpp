@@ -17,10 +17,12 @@
 
 namespace db {
 
-inline constexpr int kSchemaVersion = 3;  // 2: fits, 3: surrogates
+inline constexpr int kSchemaVersion = 4;  // 2: fits, 3: surrogates, 4: snapshot bodies and contact pairs
 
 // The documented schema: every table and column with its meaning (`regolith query --schema`).
 std::string schema_reference();
+// The results table's columns (less job_id) in schema order, with their documentation.
+std::vector<std::pair<std::string, std::string>> result_column_docs();
 
 struct NewJob {
   std::string identity, params, label;
@@ -51,6 +53,8 @@ struct SnapshotRow {
   std::int64_t elements = 0, contacts = 0;
   std::vector<std::uint8_t> element_data;  // float32 x, y, r, vx, vy per element
   std::vector<std::uint8_t> contact_data;  // float32 x, y, fx, fy per contact
+  std::vector<std::uint8_t> element_body;  // int32 per element (empty in stores older than schema 4)
+  std::vector<std::uint8_t> contact_pairs; // int32 a, b per contact (b < 0: a capsule of body -1 - b)
 };
 
 struct ResultRow {
@@ -97,6 +101,12 @@ struct SurrogateRow {
   std::string quantity, axes;
   double loo_job_rmse = 0, loo_group_rmse = 0;
   std::vector<SurrogateCurveRow> curves;
+};
+
+// One parameter of a stored fit.
+struct FitParameter {
+  std::string group_key, quantity, model, name, unit;
+  double value = 0, se = 0;
 };
 
 struct StudyInfo {
@@ -153,9 +163,14 @@ class Store {
                double seconds);
 
   std::vector<StudyResult> study_results(const std::string& study);
+  // A finished job's stored time series and snapshots (each in time order).
+  std::vector<SeriesRow> series(std::int64_t job);
+  std::vector<SnapshotRow> snapshots(std::int64_t job);
   // Replaces the study's fits of the same group, quantity and model, in one transaction.
   void put_fits(const std::string& study, const std::vector<FitRow>& rows);
   std::vector<FitRow> fits(const std::string& study);
+  // The fits' parameters, one row each, in the order of fits(study).
+  std::vector<FitParameter> fit_parameters(const std::string& study);
   // Replaces the study's surrogate of each quantity given, in one transaction.
   void put_surrogates(const std::string& study, const std::vector<SurrogateRow>& rows);
   std::vector<SurrogateRow> surrogates(const std::string& study);

@@ -48,7 +48,8 @@ SurrogateCurve curve_of(const SurrogateGroup& g, const Chosen& c) {
   return s;
 }
 
-// A curve's value and standard error at slip (delta method through the covariance).
+}  // namespace
+
 std::pair<double, double> evaluate(const SurrogateCurve& c, double slip) {
   const auto m = model_by_name(c.model);
   FitResult f;
@@ -60,8 +61,6 @@ std::pair<double, double> evaluate(const SurrogateCurve& c, double slip) {
   x.slip = slip;
   return f.predict(*m, x);
 }
-
-}  // namespace
 
 std::unique_ptr<Model> model_by_name(const std::string& name) {
   if (name == "saturating") return saturating();

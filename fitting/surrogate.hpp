@@ -57,6 +57,9 @@ class Surrogate {
   double loo_job_ = 0, loo_group_ = 0;
 };
 
+// A curve's value and standard error at slip (delta method through its covariance).
+std::pair<double, double> evaluate(const SurrogateCurve& c, double slip);
+
 // The model a stored curve names. Throws std::invalid_argument for an unknown name.
 std::unique_ptr<Model> model_by_name(const std::string& name);
 

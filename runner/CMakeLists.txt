@@ -10,12 +10,14 @@ add_library(regolith_runner STATIC
   cli_store.cpp
   cli_run.cpp
   cli_fit.cpp
+  analysis.cpp
+  cli_report.cpp
   fidelity.cpp
   scene_options.cpp
 )
 target_include_directories(regolith_runner PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(regolith_runner PRIVATE ${XXHASH_INCLUDE_DIR})
-target_link_libraries(regolith_runner PUBLIC regolith_dem regolith_db regolith_fitting TBB::tbb CLI11::CLI11 Threads::Threads
+target_link_libraries(regolith_runner PUBLIC regolith_dem regolith_db regolith_fitting regolith_reports TBB::tbb CLI11::CLI11 Threads::Threads
   PRIVATE tomlplusplus::tomlplusplus ${XXHASH_LIBRARY})
 
 add_executable(regolith main.cpp)

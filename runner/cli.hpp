@@ -15,6 +15,7 @@ void add_bed_command(CLI::App& app);
 void add_wheel_command(CLI::App& app);
 void add_store_commands(CLI::App& app);  // study, status, job, query
 void add_run_command(CLI::App& app);
-void add_fit_commands(CLI::App& app);  // fit, compare, terramech
+void add_fit_commands(CLI::App& app);  // fit, compare, terramech, surrogate
+void add_report_commands(CLI::App& app);  // report, demo
 
 }  // namespace runner

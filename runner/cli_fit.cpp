@@ -16,7 +16,9 @@
 #include "fitting/fit.hpp"
 #include "fitting/terramech.hpp"
 #include "fitting/surrogate.hpp"
+#include "runner/analysis.hpp"
 #include "runner/cli.hpp"
+#include "runner/commands.hpp"
 #include "runner/files.hpp"
 #include "runner/json.hpp"
 #include "runner/study.hpp"
@@ -28,79 +30,7 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 using fitting::Quantity;
 
-const std::vector<Quantity> kQuantities{Quantity::drawbar_pull, Quantity::dp_over_w, Quantity::torque, Quantity::t_over_wr,
-                                        Quantity::sinkage};
-
-std::vector<std::string> split_list(const std::string& s, char sep) { return split(s, sep, false); }
-
-// A study's finished jobs, with the values of their parameters as text.
-struct Job {
-  db::StudyResult r;
-  std::map<std::string, std::string> p;
-  double slip = 0, rim = 0;
-};
-
-struct Loaded {
-  std::vector<Job> done;
-  std::vector<std::string> skipped;  // labels of jobs not done, with their status
-};
-
-Loaded load(db::Store& store, const std::string& study) {
-  Loaded l;
-  for (db::StudyResult& r : store.study_results(study)) {
-    Job j;
-    const WheelInputs in = inputs_from_params(r.params);
-    j.p = param_texts(in);
-    j.slip = in.test.slip;
-    j.rim = 0.5 * in.test.wheel.diameter;
-    if (r.status != "done") {
-      l.skipped.push_back(r.label + " (" + r.status + (r.error.empty() ? "" : ": " + r.error) + ")");
-      continue;
-    }
-    j.r = std::move(r);
-    l.done.push_back(std::move(j));
-  }
-  return l;
-}
-
-double number(const Job& j, const std::string& column) {
-  const auto it = j.r.numbers.find(column);
-  return it == j.r.numbers.end() ? std::nan("") : it->second;
-}
-
-fitting::Point point(const Job& j, Quantity q) {
-  fitting::Point x;
-  x.slip = j.slip;
-  x.load = number(j, "load_N");
-  x.sinkage = number(j, "sinkage_m_mean");
-  x.label = j.r.label;
-  switch (q) {
-    case Quantity::drawbar_pull: x.value = number(j, "drawbar_pull_N_mean"), x.se = number(j, "drawbar_pull_N_se"); break;
-    case Quantity::dp_over_w: x.value = number(j, "dp_over_w"), x.se = number(j, "drawbar_pull_N_se") / x.load; break;
-    case Quantity::torque: x.value = number(j, "torque_Nm_mean"), x.se = number(j, "torque_Nm_se"); break;
-    case Quantity::t_over_wr: x.value = number(j, "t_over_wr"), x.se = number(j, "torque_Nm_se") / (x.load * j.rim); break;
-    case Quantity::sinkage: x.value = number(j, "sinkage_m_mean"), x.se = number(j, "sinkage_m_se"); break;
-  }
-  return x;
-}
-
-std::string group_key(const Job& j, const std::vector<std::string>& by) {
-  std::string k;
-  for (const std::string& b : by) k += (k.empty() ? "" : " ") + b + "=" + j.p.at(b);
-  return k.empty() ? "all" : k;
-}
-
-std::string fmt(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.4g", v);
-  return b;
-}
-
-struct FitCommand {
-  std::string db = "regolith.db", study, models = "all", by, quantities = "all", soil = "li2010", radius = "rim", loss = "none",
-              degree = "aicc", format = "table";
-  double cohesion = -1;
-};
+}  // namespace
 
 void run_fit(const FitCommand& o) {
   db::Store store = db::Store::open(o.db, false);
@@ -108,7 +38,7 @@ void run_fit(const FitCommand& o) {
   if (l.done.empty()) throw std::invalid_argument("study '" + o.study + "' has no finished jobs to fit (regolith run first)");
   std::vector<std::string> by;
   if (!o.by.empty()) {
-    by = split_list(o.by, ',');
+    by = split_fields(o.by, ',');
     for (const std::string& b : by)
       if (!find_param(b)) throw std::invalid_argument("--by: '" + b + "' is not a study key (regolith study keys lists them)");
   } else {
@@ -120,9 +50,9 @@ void run_fit(const FitCommand& o) {
   std::vector<Quantity> qs;
   if (o.quantities == "all") qs = kQuantities;
   else
-    for (const std::string& q : split_list(o.quantities, ',')) qs.push_back(fitting::quantity(q));
+    for (const std::string& q : split_fields(o.quantities, ',')) qs.push_back(fitting::quantity(q));
   std::set<std::string> models;
-  for (const std::string& m : split_list(o.models == "all" ? "poly,saturating,bekker,wong-reece" : o.models, ',')) {
+  for (const std::string& m : split_fields(o.models == "all" ? "poly,saturating,bekker,wong-reece" : o.models, ',')) {
     if (m != "poly" && m != "saturating" && m != "bekker" && m != "wong-reece")
       throw std::invalid_argument("--model: '" + m + "' must be poly, saturating, bekker, wong-reece or all");
     models.insert(m);
@@ -237,7 +167,7 @@ void run_fit(const FitCommand& o) {
             json.key(f.info[k].name).begin_object().field("value", f.params[k]).field("se", f.se[k]).field("unit", f.info[k].unit).end_object();
           json.end_object().field("points", f.points).field("rmse", f.rmse).field("r2", f.r2).field("aicc", f.aicc).field("loo_rmse", loo);
           json.field("converged", f.converged).field("covariance_ok", f.covariance_ok).field("message", f.message).end_object();
-        } else {
+        } else if (o.format == "table") {
           std::printf("%-36.36s %-12s %-10s %6.3f %10.4g %10.4g  %s%s%s\n", key.c_str(), row.quantity.c_str(), row.model.c_str(), f.r2,
                       f.rmse, f.aicc, text.c_str(), f.converged ? "" : "  [Ceres did not converge: ", f.converged ? "" : (f.message + "]").c_str());
         }
@@ -252,13 +182,15 @@ void run_fit(const FitCommand& o) {
   json.end_array();
   store.put_fits(o.study, rows);
   if (o.format == "json") std::printf("%s\n", json.str().c_str());
-  else std::printf("%zu fits stored in %s (table fits)\n", rows.size(), o.db.c_str());
+  else if (o.format == "table") std::printf("%zu fits stored in %s (table fits)\n", rows.size(), o.db.c_str());
 }
+
+namespace {
 
 // Jobs whose parameters match every "key=value" of a selector.
 std::vector<const Job*> select(const Loaded& l, const std::string& selector, const std::string& option) {
   std::vector<std::pair<std::string, std::string>> want;
-  for (const std::string& kv : split_list(selector, ',')) {
+  for (const std::string& kv : split_fields(selector, ',')) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos) throw std::invalid_argument(option + ": '" + kv + "' must be key=value");
     const std::string k = kv.substr(0, eq);
@@ -278,19 +210,6 @@ std::vector<const Job*> select(const Loaded& l, const std::string& selector, con
     if (ok) out.push_back(&j);
   }
   if (out.empty()) throw std::invalid_argument(option + " " + selector + " matches no finished job of the study");
-  return out;
-}
-
-// Per slip: the replicates' mean and its standard error.
-std::map<double, std::pair<double, double>> per_slip(const std::vector<const Job*>& jobs, Quantity q) {
-  std::map<double, std::vector<fitting::Point>> by;
-  for (const Job* j : jobs) by[j->slip].push_back(point(*j, q));
-  std::map<double, std::pair<double, double>> out;
-  for (const auto& [slip, pts] : by) {
-    double m = 0, v = 0;
-    for (const auto& p : pts) m += p.value / pts.size(), v += p.se * p.se;
-    out[slip] = {m, std::sqrt(v) / pts.size()};
-  }
   return out;
 }
 
@@ -375,7 +294,7 @@ void run_terramech(const TerramechCommand& o) {
   if (o.format == "table")
     std::printf("%s, load %.4g N; soil kc %.4g, kphi %.4g, n %.3g, c %.4g Pa, phi %.2f deg, K %.4g m\n%6s %12s %12s %10s %12s %10s\n",
                 o.model.c_str(), W, s.kc, s.kphi, s.n, s.c, s.phi * 180 / kPi, s.K, "slip", "sinkage_m", "DP_N", "DP/W", "T_Nm", "T/(W r)");
-  for (const std::string& t : split_list(o.slips, ',')) {
+  for (const std::string& t : split_fields(o.slips, ',')) {
     const double i = parse_number(t, "--slip");
     if (!(i >= -1 && i <= 1)) throw std::invalid_argument("--slip " + t + " must be within -1 to 1");
     double z, dp, torque;
@@ -397,48 +316,7 @@ void run_terramech(const TerramechCommand& o) {
   if (o.format == "json") std::printf("%s\n", json.str().c_str());
 }
 
-std::string join_numbers(const std::vector<double>& v) {
-  std::string s;
-  for (std::size_t k = 0; k < v.size(); ++k) {
-    char b[40];
-    std::snprintf(b, sizeof b, "%.17g", v[k]);
-    s += (k ? "," : "") + std::string(b);
-  }
-  return s;
-}
-
-std::vector<double> split_numbers(const std::string& s) {
-  std::vector<double> v;
-  for (const std::string& t : split_list(s, ',')) v.push_back(std::stod(t));
-  return v;
-}
-
-const char* unit_of(Quantity q) {
-  switch (q) {
-    case Quantity::drawbar_pull: return "N";
-    case Quantity::torque: return "N m";
-    case Quantity::sinkage: return "m";
-    default: return "-";
-  }
-}
-
-// The study's sweep keys less slip and seed: the surrogate's axes (numbers only).
-std::vector<std::string> surrogate_axes(db::Store& store, const std::string& study) {
-  std::vector<std::string> axes;
-  for (const std::string& k : parse_study(store.study(study)->spec, study).swept) {
-    if (k == "slip" || k == "seed") continue;
-    const ParamDef* d = find_param(k);
-    if (d->kind != ParamDef::Kind::number && d->kind != ParamDef::Kind::integer)
-      throw std::invalid_argument("surrogate: the study sweeps '" + k + "', which is not a number and cannot be interpolated");
-    axes.push_back(k);
-  }
-  return axes;
-}
-
-struct SurrogateCommand {
-  std::string db = "regolith.db", study, quantities = "all", at, format = "table", out;
-  double slip = -2, gravity = -1, load_gravity = -1, charge_scale = -1;
-};
+}  // namespace
 
 void run_surrogate_build(const SurrogateCommand& o) {
   db::Store store = db::Store::open(o.db, false);
@@ -448,65 +326,31 @@ void run_surrogate_build(const SurrogateCommand& o) {
   std::vector<Quantity> qs;
   if (o.quantities == "all") qs = kQuantities;
   else
-    for (const std::string& q : split_list(o.quantities, ',')) qs.push_back(fitting::quantity(q));
-  std::vector<db::SurrogateRow> rows;
+    for (const std::string& q : split_fields(o.quantities, ',')) qs.push_back(fitting::quantity(q));
+  std::map<std::string, std::vector<std::string>> left;
+  const std::vector<db::SurrogateRow> rows = build_surrogates(l, axes, qs, &left);
   if (o.format == "table") std::printf("%-12s %6s %14s %14s  %s\n", "quantity", "groups", "LOO job", "LOO group", "curves");
   Json json;
   json.begin_array();
-  for (Quantity q : qs) {
-    std::map<std::string, fitting::SurrogateGroup> groups;
-    std::vector<std::string> left;
-    for (const Job& j : l.done) {
-      const fitting::Point p = point(j, q);
-      if (!std::isfinite(p.value) || !(p.se > 0)) {
-        left.push_back(j.r.label);
-        continue;
-      }
-      const std::string key = group_key(j, axes);
-      fitting::SurrogateGroup& g = groups[key];
-      g.key = key;
-      g.at.clear();
-      for (const std::string& a : axes) g.at.push_back(std::stod(j.p.at(a)));
-      g.points.push_back(p);
-    }
-    std::vector<fitting::SurrogateGroup> list;
-    for (auto& [k, g] : groups) list.push_back(g);
-    const fitting::Surrogate s = fitting::Surrogate::build(axes, list, q != Quantity::sinkage);
-    db::SurrogateRow row;
-    row.quantity = fitting::to_string(q);
-    for (std::size_t k = 0; k < axes.size(); ++k) row.axes += (k ? "," : "") + axes[k];
-    row.loo_job_rmse = s.loo_job_rmse(), row.loo_group_rmse = s.loo_group_rmse();
+  for (const db::SurrogateRow& row : rows) {
     std::string models;
-    for (const fitting::SurrogateCurve& c : s.curves()) {
-      row.curves.push_back({c.key, join_numbers(c.at), c.model, join_numbers(c.params), join_numbers(c.covariance), c.slip_min, c.slip_max,
-                            c.points});
-      models += (models.empty() ? "" : "; ") + c.key + ": " + c.model;
-    }
-    rows.push_back(row);
+    for (const db::SurrogateCurveRow& c : row.curves) models += (models.empty() ? "" : "; ") + c.group_key + ": " + c.model;
+    const std::size_t n_left = left[row.quantity].size();
     if (o.format == "json") {
-      json.begin_object().field("quantity", row.quantity).field("unit", unit_of(q)).field("groups", static_cast<int>(s.curves().size()));
-      json.field("loo_job_rmse", row.loo_job_rmse).field("loo_group_rmse", row.loo_group_rmse).end_object();
-    } else {
-      std::printf("%-12s %6zu %14.4g %14.4g  %s%s\n", row.quantity.c_str(), s.curves().size(), row.loo_job_rmse, row.loo_group_rmse,
-                  models.c_str(), left.empty() ? "" : ("  (left out, no usable standard error: " + std::to_string(left.size()) + " jobs)").c_str());
+      json.begin_object().field("quantity", row.quantity).field("unit", unit_of(fitting::quantity(row.quantity)));
+      json.field("groups", static_cast<int>(row.curves.size())).field("loo_job_rmse", row.loo_job_rmse).field("loo_group_rmse", row.loo_group_rmse).end_object();
+    } else if (o.format == "table") {
+      std::printf("%-12s %6zu %14.4g %14.4g  %s%s\n", row.quantity.c_str(), row.curves.size(), row.loo_job_rmse, row.loo_group_rmse,
+                  models.c_str(), n_left == 0 ? "" : ("  (left out, no usable standard error: " + std::to_string(n_left) + " jobs)").c_str());
     }
   }
   json.end_array();
   store.put_surrogates(o.study, rows);
   if (o.format == "json") std::printf("%s\n", json.str().c_str());
-  else std::printf("errors in the quantity's unit (N, N m, m, or - for DP/W and T/(W r)); stored in table surrogates\n");
+  else if (o.format == "table") std::printf("errors in the quantity's unit (N, N m, m, or - for DP/W and T/(W r)); stored in table surrogates\n");
 }
 
-fitting::Surrogate surrogate_of(const db::SurrogateRow& r) {
-  std::vector<fitting::SurrogateCurve> curves;
-  for (const db::SurrogateCurveRow& c : r.curves) {
-    fitting::SurrogateCurve x;
-    x.key = c.group_key, x.model = c.model, x.at = split_numbers(c.at), x.params = split_numbers(c.params);
-    x.covariance = split_numbers(c.covariance), x.slip_min = c.slip_min, x.slip_max = c.slip_max, x.points = c.points;
-    curves.push_back(x);
-  }
-  return fitting::Surrogate(split_list(r.axes, ','), curves, r.loo_job_rmse, r.loo_group_rmse);
-}
+namespace {
 
 void run_surrogate_query(const SurrogateCommand& o) {
   if (!(o.slip >= -1 && o.slip <= 1)) throw std::invalid_argument("--slip must be given, within -1 to 1");
@@ -518,7 +362,7 @@ void run_surrogate_query(const SurrogateCommand& o) {
   if (o.gravity >= 0) given["gravity"] = o.gravity;
   if (o.load_gravity >= 0) given["load_gravity"] = o.load_gravity;
   if (o.charge_scale >= 0) given["charge_scale"] = o.charge_scale;
-  for (const std::string& kv : split_list(o.at, ',')) {
+  for (const std::string& kv : split_fields(o.at, ',')) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos || !find_param(kv.substr(0, eq))) throw std::invalid_argument("--at: '" + kv + "' must be key=value of a study key");
     given[kv.substr(0, eq)] = parse_number(kv.substr(eq + 1), "--at " + kv.substr(0, eq));
@@ -527,7 +371,7 @@ void run_surrogate_query(const SurrogateCommand& o) {
   apply_fidelity(defaults);
   Json json;
   json.begin_object().field("study", o.study).field("slip", o.slip).key("at").begin_object();
-  std::vector<std::string> axes = split_list(rows.front().axes, ',');
+  std::vector<std::string> axes = split_fields(rows.front().axes, ',');
   for (const auto& [k, v] : given)
     if (std::find(axes.begin(), axes.end(), k) == axes.end())
       throw std::invalid_argument(k + " is not swept in study '" + o.study + "', so the surrogate cannot vary it (its axes: " +
@@ -572,40 +416,27 @@ void run_surrogate_export(const SurrogateCommand& o) {
   db::Store store = db::Store::open(o.db, false);
   const auto rows = store.surrogates(o.study);
   if (rows.empty()) throw std::invalid_argument("study '" + o.study + "' has no surrogate (regolith surrogate build " + o.study + ")");
-  std::string csv = "# regolith surrogate of study '" + o.study + "', regolith 0.1.0; value = curve of the group at the slip, se its standard error\n";
+  if (o.format == "csv") {
+    write_file_atomic(o.out, surrogate_csv(o.study, rows));
+    std::printf("wrote %s\n", o.out.c_str());
+    return;
+  }
   Json json;
   json.begin_object().field("study", o.study).field("engine_version", "regolith 0.1.0").key("quantities").begin_array();
-  for (const db::SurrogateRow& r : rows) {
-    const auto either = [](double v) { return std::isfinite(v) ? fmt(v) : std::string("not available"); };
-    csv += "# " + r.quantity + ": cross-validated error (" + unit_of(fitting::quantity(r.quantity)) + ") " + either(r.loo_job_rmse) +
-           " leaving out one job, " + either(r.loo_group_rmse) + " leaving out one group\n";
-  }
-  const std::vector<std::string> axes = split_list(rows.front().axes, ',');
-  csv += "quantity,unit,group";
-  for (const std::string& a : axes) csv += "," + a;
-  csv += ",slip,value,se,extrapolation\n";
+  const std::vector<std::string> axes = split_fields(rows.front().axes, ',');
   for (const db::SurrogateRow& r : rows) {
     const fitting::Surrogate s = surrogate_of(r);
-    const char* unit = unit_of(fitting::quantity(r.quantity));
-    json.begin_object().field("quantity", r.quantity).field("unit", unit).field("cv_job_rmse", r.loo_job_rmse).field("cv_group_rmse", r.loo_group_rmse);
-    json.key("rows").begin_array();
-    for (const fitting::SurrogateCurve& c : s.curves())
-      for (int k = 0; k <= 20; ++k) {
-        const double slip = 0.05 * k;
-        const auto p = s.predict(slip, c.at);
-        char b[256];
-        csv += r.quantity + "," + unit + ",\"" + c.key + "\"";
-        for (double v : c.at) std::snprintf(b, sizeof b, ",%.10g", v), csv += b;
-        std::snprintf(b, sizeof b, ",%.3f,%.10g,%.6g,%d\n", slip, p.value, p.se, p.extrapolation ? 1 : 0);
-        csv += b;
-        json.begin_object().field("group", c.key);
-        for (std::size_t a = 0; a < axes.size(); ++a) json.field(axes[a], c.at[a]);
-        json.field("slip", slip).field("value", p.value).field("se", p.se).field("extrapolation", p.extrapolation).end_object();
-      }
+    json.begin_object().field("quantity", r.quantity).field("unit", unit_of(fitting::quantity(r.quantity)));
+    json.field("cv_job_rmse", r.loo_job_rmse).field("cv_group_rmse", r.loo_group_rmse).key("rows").begin_array();
+    for (const SurrogateGridPoint& g : surrogate_grid(s)) {
+      json.begin_object().field("group", g.curve->key);
+      for (std::size_t a = 0; a < axes.size(); ++a) json.field(axes[a], g.curve->at[a]);
+      json.field("slip", g.slip).field("value", g.p.value).field("se", g.p.se).field("extrapolation", g.p.extrapolation).end_object();
+    }
     json.end_array().end_object();
   }
   json.end_array().end_object();
-  write_file_atomic(o.out, o.format == "csv" ? csv : json.str() + "\n");
+  write_file_atomic(o.out, json.str() + "\n");
   std::printf("wrote %s\n", o.out.c_str());
 }
 

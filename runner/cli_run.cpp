@@ -26,6 +26,7 @@
 #include "dem/scenes/wheel.hpp"
 #include "dem/world.hpp"
 #include "runner/cli.hpp"
+#include "runner/commands.hpp"
 #include "runner/study.hpp"
 #include "runner/tbb_executor.hpp"
 #include "runner/wheel_job.hpp"
@@ -41,12 +42,6 @@ static_assert(std::atomic<int>::is_always_lock_free);
 extern "C" void on_signal(int) { g_stop.store(1); }
 
 struct Stopped {};  // thrown out of long work when a signal asks the runner to stop
-
-struct RunOptions {
-  std::string db = "regolith.db", study;
-  int threads = 0, max_jobs = 0, max_attempts = 3;
-  double checkpoint_s = 60, stale_s = 120, log_s = 30;
-};
 
 // What the display shows of one job slot.
 struct SlotView {
@@ -78,14 +73,16 @@ class Timer {
   clock_type::time_point t0_;
 };
 
-std::vector<std::uint8_t> floats(std::initializer_list<const std::vector<float>*> cols) {
+// Columns interleaved per row as little-endian bytes (x0 y0 r0 x1 y1 r1 ...), as the snapshot blobs hold them.
+template <class T>
+std::vector<std::uint8_t> interleave(std::initializer_list<const std::vector<T>*> cols) {
   const std::size_t n = (*cols.begin())->size();
-  std::vector<std::uint8_t> out(n * cols.size() * sizeof(float));
+  std::vector<std::uint8_t> out(n * cols.size() * sizeof(T));
   std::size_t at = 0;
   for (std::size_t e = 0; e < n; ++e)
     for (const auto* c : cols) {
-      std::memcpy(out.data() + at, &(*c)[e], sizeof(float));
-      at += sizeof(float);
+      std::memcpy(out.data() + at, &(*c)[e], sizeof(T));
+      at += sizeof(T);
     }
   return out;
 }
@@ -339,9 +336,10 @@ class Slot {
       std::vector<db::SnapshotRow> snaps;
       for (const auto& s : r.snapshots) {
         db::SnapshotRow row{s.t, s.wheel_x, s.wheel_y, s.wheel_angle, static_cast<std::int64_t>(s.x.size()),
-                            static_cast<std::int64_t>(s.cx.size()), {}, {}};
-        row.element_data = floats({&s.x, &s.y, &s.r, &s.vx, &s.vy});
-        if (!s.cx.empty()) row.contact_data = floats({&s.cx, &s.cy, &s.cfx, &s.cfy});
+                            static_cast<std::int64_t>(s.cx.size()), {}, {}, {}, {}};
+        row.element_data = interleave<float>({&s.x, &s.y, &s.r, &s.vx, &s.vy});
+        row.element_body = interleave<std::int32_t>({&s.body});
+        if (!s.cx.empty()) row.contact_data = interleave<float>({&s.cx, &s.cy, &s.cfx, &s.cfy}), row.contact_pairs = interleave<std::int32_t>({&s.ca, &s.cb});
         snaps.push_back(std::move(row));
       }
       bool stored = false;
@@ -410,6 +408,8 @@ std::string duration(double s) {
   else std::snprintf(b, sizeof b, "%.1f h", s / 3600);
   return b;
 }
+
+}  // namespace
 
 void run_jobs(const RunOptions& o) {
   if (o.threads < 0) throw std::invalid_argument("--threads = " + std::to_string(o.threads) + " must be >= 0 (0 = all cores)");
@@ -535,8 +535,6 @@ void run_jobs(const RunOptions& o) {
   if (g_stop) g_exit_code = 130;
   else if (sh.failed > 0) g_exit_code = 1;
 }
-
-}  // namespace
 
 void add_run_command(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();

@@ -13,12 +13,15 @@ int main(int argc, char** argv) {
       "regolith runs small 2D discrete-element simulations of a lugged rover wheel on lunar regolith\n"
       "(PAPER.md: Li et al., J. Terramechanics 47 (2010) 161-172) and checks its engine against closed forms.\n"};
   app.footer(
-      "A study, start to end (the store is ./regolith.db unless --db names another):\n"
+      "The main job, start to end: regolith demo (Earth against Moon: run, fit, report into out/earth_vs_moon/).\n"
+      "A study, step by step (the store is ./regolith.db unless --db names another):\n"
       "  regolith study keys                    every key a study file may set, with units and ranges\n"
       "  regolith study add studies/tiny.toml   validate the file and queue its jobs\n"
       "  regolith run                           run them on all cores (Ctrl-C checkpoints; run again resumes)\n"
       "  regolith status                        what is done, running, failed and why\n"
       "  regolith query \"SELECT label, dp_over_w FROM results_by_job\"   read-only SQL; --schema documents it\n"
+      "  regolith fit tiny; regolith surrogate build tiny   traction curves and the surrogate table\n"
+      "  regolith report tiny --out out/tiny    CSV, plots, pictures and index.html\n"
       "Every command has its own --help.");
   app.require_subcommand(1);
   app.set_version_flag("--version", "regolith 0.1.0");
@@ -29,6 +32,7 @@ int main(int argc, char** argv) {
   runner::add_store_commands(app);
   runner::add_run_command(app);
   runner::add_fit_commands(app);
+  runner::add_report_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -18,6 +18,9 @@ inline std::vector<std::string> split(const std::string& s, char sep, bool keep_
   return out;
 }
 
+// The non-empty fields of a list: "a,,b" gives a and b.
+inline std::vector<std::string> split_fields(const std::string& s, char sep) { return split(s, sep, false); }
+
 // The whole text as a number, or std::invalid_argument naming what it was for and the text.
 inline double parse_number(const std::string& text, const std::string& what) {
   std::size_t used = 0;

@@ -179,7 +179,7 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& b
 
 namespace {
 constexpr char kWheelMagic[8] = {'R', 'G', 'L', 'W', 'H', 'E', 'E', 'L'};
-constexpr std::uint32_t kWheelFormat = 1;
+constexpr std::uint32_t kWheelFormat = 2;  // 2: snapshots hold bodies and contact pairs
 }  // namespace
 
 std::vector<std::uint8_t> WheelTest::save() const {
@@ -204,6 +204,7 @@ std::vector<std::uint8_t> WheelTest::save() const {
   for (const WheelSnapshot& sn : r.snapshots) {
     for (double v : {sn.t, sn.wheel_x, sn.wheel_y, sn.wheel_angle}) w.pod(v);
     for (const auto* v : {&sn.x, &sn.y, &sn.r, &sn.vx, &sn.vy, &sn.cx, &sn.cy, &sn.cfx, &sn.cfy}) w.vec(*v);
+    for (const auto* v : {&sn.body, &sn.ca, &sn.cb}) w.vec(*v);
   }
   return std::move(w.out);
 }
@@ -250,6 +251,7 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const BedSpec& bed_spec, std::sp
   for (WheelSnapshot& sn : res.snapshots) {
     for (double* v : {&sn.t, &sn.wheel_x, &sn.wheel_y, &sn.wheel_angle}) *v = r.pod<double>();
     for (auto* v : {&sn.x, &sn.y, &sn.r, &sn.vx, &sn.vy, &sn.cx, &sn.cy, &sn.cfx, &sn.cfy}) r.vec(*v);
+    for (auto* v : {&sn.body, &sn.ca, &sn.cb}) r.vec(*v);
   }
   if (r.at != checkpoint.size()) ByteReader::fail("trailing bytes after the wheel test");
   if (bed_spec.charge.enabled() && bed_spec.charge.coulomb)
@@ -317,12 +319,15 @@ void WheelTest::take_snapshot() {
     snap.r.push_back(static_cast<float>(er[e]));
     snap.vx.push_back(static_cast<float>(vx[body[e]]));
     snap.vy.push_back(static_cast<float>(vy[body[e]]));
+    snap.body.push_back(static_cast<std::int32_t>(body[e]));
   }
   for (const World::ContactView& c : world_.touching_contacts()) {
     snap.cx.push_back(static_cast<float>(c.px));
     snap.cy.push_back(static_cast<float>(c.py));
     snap.cfx.push_back(static_cast<float>(c.fx));
     snap.cfy.push_back(static_cast<float>(c.fy));
+    snap.ca.push_back(c.element);
+    snap.cb.push_back(c.capsule ? -1 - static_cast<std::int32_t>(world_.capsule_body()[static_cast<std::size_t>(c.other)]) : c.other);
   }
   const auto b = static_cast<std::size_t>(wheel_);
   snap.wheel_x = world_.body_x()[b];

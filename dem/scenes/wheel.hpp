@@ -84,7 +84,9 @@ struct WheelSnapshot {
   double t;  // s since the drive started
   std::vector<float> x, y, r;       // elements, m
   std::vector<float> vx, vy;        // their body's velocity, m/s
+  std::vector<std::int32_t> body;   // their body (the wheel is the last body)
   std::vector<float> cx, cy, cfx, cfy;  // contact points and forces on the first element, N/m
+  std::vector<std::int32_t> ca, cb;     // the contact's elements; cb < 0: a capsule (wall, rim, lug) of body -1 - cb
   double wheel_x, wheel_y, wheel_angle;
 };
 

@@ -1,0 +1,40 @@
+// A report's folder written all or nothing: every file goes into a staging folder inside the
+// target first; commit() then moves each entry into place (index.html last) and drops what an
+// earlier report had there. Until commit, and when anything fails, the target holds what it
+// held before: no half-written report.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace reports {
+
+class OutputDir {
+ public:
+  // Creates the target (and its parents) when missing, and the staging folder in it. Throws
+  // std::runtime_error naming the folder and the system's reason when it cannot be written.
+  explicit OutputDir(const std::string& target);
+  ~OutputDir();  // removes the staging folder unless committed
+  OutputDir(const OutputDir&) = delete;
+  OutputDir& operator=(const OutputDir&) = delete;
+
+  // The staging path of a file of the report ("plots/dp.png"), its folders made.
+  std::string path(const std::string& relative);
+  // Writes a file of the report in full; throws std::runtime_error naming it on failure.
+  void write(const std::string& relative, const std::string& content);
+  // The report's files written so far (relative paths), and whether one exists.
+  const std::vector<std::string>& files() const { return files_; }
+  bool has(const std::string& relative) const;
+  void add(const std::string& relative);  // a file written through path() by someone else
+
+  void commit();
+  const std::string& target() const { return target_; }
+  const std::string& staging() const { return staging_; }
+
+ private:
+  std::string target_, staging_;
+  std::vector<std::string> files_;
+  bool committed_ = false;
+};
+
+}  // namespace reports
