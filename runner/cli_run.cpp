@@ -61,6 +61,7 @@ struct Shared {
   std::vector<std::string> messages;  // failures, to print above the live lines
   // Beds being built in this process, so two jobs of one setting build it once.
   std::map<std::string, std::shared_future<std::shared_ptr<const dem::scenes::Bed>>> beds;
+  std::set<std::string> reserved;  // beds a slot has claimed a job for and not started yet
 };
 
 class Timer {
@@ -167,6 +168,7 @@ class Slot {
         v = SlotView{true, c->label.empty() ? "job " + std::to_string(c->id) : c->label, "start", 0, 0, 0, threads};
       }
       run_job(*c, threads);
+      drop_reservation();
       std::lock_guard lock(sh_.m);
       sh_.threads_in_use -= threads;
       sh_.slots[static_cast<std::size_t>(index_)].busy = false;
@@ -176,31 +178,59 @@ class Slot {
   }
 
  private:
-  // A job whose bed another slot of this process is building now would only wait for it:
-  // such jobs go back to the queue while a job of another bed (or one without a wait) is
-  // there to take.
+  // A job whose bed another slot of this process is building (or has claimed a job to build)
+  // would only wait for it: such jobs go back to the queue while a job of another bed (or
+  // one without a wait) is there to take. When every pending job waits on a bed, one is
+  // taken anyway and waits with it.
   std::optional<db::Claim> claim_preferring_ready_beds() {
-    std::set<std::string> building;
-    {
+    const auto building = [&](const std::string& key) {  // read afresh: another slot may have just reserved it
       std::lock_guard lock(sh_.m);
-      for (const auto& [key, bed] : sh_.beds)
-        if (bed.wait_for(std::chrono::seconds(0)) != std::future_status::ready) building.insert(key);
-    }
+      const auto it = sh_.beds.find(key);
+      return sh_.reserved.count(key) > 0 || (it != sh_.beds.end() && it->second.wait_for(std::chrono::seconds(0)) != std::future_status::ready);
+    };
     std::vector<std::int64_t> skip;
-    for (int tries = 0; tries < 64 && !building.empty(); ++tries) {
-      auto c = store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts, skip);
-      if (!c || c->has_checkpoint) return c;
-      std::string key;
-      try {
-        key = dem::scenes::bed_key(resolve(inputs_from_params(c->params)).bed);
-      } catch (const std::exception&) {
-        return c;  // run_job reports the reason
-      }
-      if (!building.count(key)) return c;
+    std::optional<db::Claim> c;
+    std::string key;
+    for (int tries = 0; tries < 64; ++tries) {
+      c = store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts, skip);
+      if (!c || c->has_checkpoint) break;
+      key = job_bed_key(*c);
+      if (key.empty() || !building(key)) break;
       store_.release(c->id, c->token);
       skip.push_back(c->id);
+      c.reset();
     }
-    return store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts);
+    if (!c) {
+      c = store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts);
+      key = c && !c->has_checkpoint ? job_bed_key(*c) : "";
+    }
+    // A bed not built yet in this process is reserved at once, so that the other slots take
+    // jobs of other beds (and build those at the same time) instead of waiting for this one.
+    if (c && !c->has_checkpoint && !key.empty()) {
+      std::lock_guard lock(sh_.m);
+      if (!sh_.beds.count(key) && !sh_.reserved.count(key)) {
+        sh_.reserved.insert(key);
+        reserved_ = key;
+      }
+    }
+    return c;
+  }
+
+  // The key of the bed a claimed job needs; empty when its parameters do not resolve
+  // (run_job reports why).
+  static std::string job_bed_key(const db::Claim& c) {
+    try {
+      return dem::scenes::bed_key(resolve(inputs_from_params(c.params)).bed);
+    } catch (const std::exception&) {
+      return "";
+    }
+  }
+
+  void drop_reservation() {
+    if (reserved_.empty()) return;
+    std::lock_guard lock(sh_.m);
+    sh_.reserved.erase(reserved_);
+    reserved_.clear();
   }
 
   void show(const std::string& phase, double progress, double rate) {
@@ -221,6 +251,8 @@ class Slot {
         wait = mine.get_future().share();
         sh_.beds.emplace(key, wait);
         build = true;
+        sh_.reserved.erase(key);  // the future stands for it now
+        if (reserved_ == key) reserved_.clear();
       } else {
         wait = it->second;
       }
@@ -399,6 +431,7 @@ class Slot {
   int index_;
   db::Store store_;
   double store_seconds_ = 0;  // this slot's time in the store, added to the total at the end
+  std::string reserved_;      // the bed this slot reserved in Shared::reserved, until it starts it
 };
 
 std::string duration(double s) {
