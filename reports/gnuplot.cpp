@@ -103,7 +103,7 @@ std::string gnuplot_script(const Plot& p) {
   s << "# regolith report plot '" << p.stem << "'. Re-render with: gnuplot " << p.stem << ".gp\n"
     << "# (reads " << p.stem << ".dat, writes " << p.stem << ".png and " << p.stem << ".svg)\n";
   s << "set encoding utf8\nset datafile missing '?'\n";
-  s << "set grid linecolor rgb '#d0d0d0'\nset key below box opaque\nset border linewidth 1.5\n";
+  s << "set grid linecolor rgb '#d0d0d0'\nset key above box opaque maxcols 1\nset border linewidth 1.5\n";
   s << "set style fill transparent solid 0.18 noborder\nset samples 400\n";
   const int n = static_cast<int>(p.panels.size());
   for (const char* term : {"png", "svg"}) {
@@ -112,8 +112,12 @@ std::string gnuplot_script(const Plot& p) {
     else
       s << "\nset terminal svg size " << p.width << "," << p.height << " font 'sans,18' linewidth 1.5 noenhanced background rgb 'white'\n";
     s << "set output " << quoted(p.stem + "." + term) << "\n";
-    if (n > 1) s << "set multiplot layout " << n << ",1 title " << quoted(p.title) << "\n";
-    for (const Panel& pn : p.panels) s << panel_commands(p, pn);
+    if (n > 1) s << "set multiplot layout " << n << ",1\n";
+    for (std::size_t k = 0; k < p.panels.size(); ++k) {
+      Panel pn = p.panels[k];
+      if (k == 0 && n > 1 && !p.title.empty()) pn.title = p.title + (pn.title.empty() ? "" : ": " + pn.title);  // the plot's title, once
+      s << panel_commands(p, pn);
+    }
     if (n > 1) s << "unset multiplot\n";
     s << "set output\n";
   }

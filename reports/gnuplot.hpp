@@ -48,7 +48,7 @@ struct Panel {
 
 struct Plot {
   std::string stem;   // file names: STEM.dat, STEM.gp, STEM.png, STEM.svg
-  std::string title;  // above every panel (multi-panel plots)
+  std::string title;  // of a multi-panel plot: leads the first panel's title
   std::vector<Panel> panels;  // stacked top to bottom
   int width = 1600, height = 1000;  // pixels of the PNG (and the SVG's nominal size)
 };

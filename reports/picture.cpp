@@ -64,7 +64,12 @@ void draw(cairo_t* cr, const Picture& p, double width, double height) {
   cairo_clip(cr);
   const double range = p.vmax > p.vmin ? p.vmax - p.vmin : 1;
   const bool dim = !p.forces.empty() || !p.paths.empty();  // grains as a backdrop
+  // What lies wholly outside the window is left out of the file, not just clipped.
+  const auto outside = [&](double xa, double ya, double xb, double yb) {
+    return std::max(xa, xb) < p.x0 || std::min(xa, xb) > p.x1 || std::max(ya, yb) < p.y0 || std::min(ya, yb) > p.y1;
+  };
   for (const Disk& d : p.disks) {
+    if (outside(d.x - d.r, d.y - d.r, d.x + d.r, d.y + d.r)) continue;
     if (!std::isfinite(d.value) || dim) cairo_set_source_rgb(cr, 0.82, 0.82, 0.82);
     else {
       const auto c = colour_of((d.value - p.vmin) / range);
@@ -74,6 +79,7 @@ void draw(cairo_t* cr, const Picture& p, double width, double height) {
     cairo_fill(cr);
   }
   for (const Disk& d : p.solids) {
+    if (outside(d.x - d.r, d.y - d.r, d.x + d.r, d.y + d.r)) continue;
     cairo_arc(cr, f.px(d.x, p), f.py(d.y, p), std::max(0.5, d.r * f.scale), 0, 2 * std::numbers::pi);
     cairo_set_source_rgb(cr, 0.55, 0.55, 0.58);
     cairo_fill_preserve(cr);
@@ -93,10 +99,11 @@ void draw(cairo_t* cr, const Picture& p, double width, double height) {
     cairo_stroke(cr);
   }
   double fmax = 0;
-  for (const ForceLine& l : p.forces) fmax = std::max(fmax, l.force);
+  for (const ForceLine& l : p.forces)
+    if (!outside(l.x1, l.y1, l.x2, l.y2)) fmax = std::max(fmax, l.force);  // the scale of what is shown
   cairo_set_line_cap(cr, CAIRO_LINE_CAP_ROUND);
   for (const ForceLine& l : p.forces) {
-    if (!(fmax > 0) || l.force < 0.01 * fmax) continue;
+    if (!(fmax > 0) || l.force < 0.01 * fmax || outside(l.x1, l.y1, l.x2, l.y2)) continue;
     const double t = l.force / fmax;
     const auto c = colour_of(t);
     cairo_set_source_rgb(cr, c[0] * 0.8, c[1] * 0.8, c[2] * 0.8);

@@ -334,7 +334,8 @@ class Report {
       }
     }
     if (out_.has("plots/" + p.stem + ".png")) page_.figure("plots/" + p.stem + ".png", "plots/" + p.stem + ".svg", caption);
-    else page_.raw("<p class=\"warn\">" + reports::html_escape(caption) + ": not rendered (gnuplot is missing); data and script: <a href=\"plots/" +
+    else page_.raw("<p class=\"warn\">" + reports::html_escape(caption) + ": not rendered (" +
+                   (gnuplot_ ? "gnuplot failed: see the warnings at the end" : "gnuplot is missing") + "); data and script: <a href=\"plots/" +
                    p.stem + ".gp\">" + p.stem + ".gp</a></p>\n");
   }
 
@@ -588,13 +589,19 @@ class Report {
       const int wheel_body = first.body.empty() ? -1 : *std::max_element(first.body.begin(), first.body.end());
       const auto is_wheel = [&](const Snap& s, std::size_t e) { return clump && !s.body.empty() && s.body[e] == wheel_body; };
       reports::Picture base;
-      base.x0 = std::min(first.wx, last.wx) - 1.6 * r_out, base.x1 = std::max(first.wx, last.wx) + 1.6 * r_out;
+      // The soil under and around the wheel: a wheel radius and a bit on either side of its
+      // path, from the bed's bottom to a little above its surface (the wheel's top cut off).
+      base.x0 = std::min(first.wx, last.wx) - 1.3 * r_out, base.x1 = std::max(first.wx, last.wx) + 1.3 * r_out;
       double gx0 = 1e9, gx1 = -1e9, gy0 = 1e9;
-      for (std::size_t e = 0; e < last.x.size(); ++e)
-        if (!is_wheel(last, e)) gx0 = std::min<double>(gx0, last.x[e] - last.r[e]), gx1 = std::max<double>(gx1, last.x[e] + last.r[e]),
-                                gy0 = std::min<double>(gy0, last.y[e] - last.r[e]);
+      std::vector<double> tops;
+      for (std::size_t e = 0; e < first.x.size(); ++e) {
+        if (is_wheel(first, e)) continue;
+        gx0 = std::min<double>(gx0, first.x[e] - first.r[e]), gx1 = std::max<double>(gx1, first.x[e] + first.r[e]);
+        gy0 = std::min<double>(gy0, first.y[e] - first.r[e]);
+        tops.push_back(first.y[e] + first.r[e]);
+      }
       base.x0 = std::max(base.x0, gx0), base.x1 = std::min(base.x1, gx1);
-      base.y0 = gy0, base.y1 = std::max(first.wy, last.wy) + 1.15 * r_out;
+      base.y0 = gy0, base.y1 = std::min(std::max(first.wy, last.wy) + 1.05 * r_out, percentile(tops, 0.99) + 0.8 * r_out);
       if (!(base.x1 > base.x0) || !(base.y1 > base.y0)) continue;
       const std::string tag = "job " + std::to_string(j->r.job) + " (" + j->r.label + ")";
       const auto add_wheel = [&](reports::Picture& p, const Snap& s) {
@@ -643,11 +650,12 @@ class Report {
         std::sort(moved.begin(), moved.end(), std::greater<>());
         moved.resize(std::min<std::size_t>(moved.size(), 300));
         reports::Picture paths = base;
-        paths.title = "Trajectories of the 300 grains that moved most, " + tag;
+        paths.title = "Grain trajectories, " + tag;
         paths.value_label = "displacement, mm";
         for (std::size_t e = 0; e < first.x.size(); ++e)
           if (!is_wheel(first, e)) paths.disks.push_back({first.x[e], first.y[e], first.r[e], std::nan("")});
         paths.vmax = moved.empty() ? 1 : 1000 * moved.front().first;
+        paths.vmin = moved.empty() ? 0 : 1000 * moved.back().first;
         for (const auto& [d, e] : moved) {
           reports::Path path;
           for (const Snap& s : snaps) path.points.push_back({s.x[e], s.y[e]});
@@ -655,7 +663,7 @@ class Report {
           paths.paths.push_back(path);
         }
         add_wheel(paths, last);
-        paths.note = "Grains at the start of the drive in grey; each line joins a grain's " + std::to_string(snaps.size()) +
+        paths.note = "The " + std::to_string(moved.size()) + " grains that moved most; grains at the start of the drive in grey; each line joins a grain's " + std::to_string(snaps.size()) +
                      " stored positions, its dot the last.";
         picture(paths, stem + "_trajectories", "Grain trajectories under the wheel, " + tag + " (PAPER.md Fig. 13)");
       }
@@ -856,6 +864,9 @@ void run_demo(const DemoOptions& o) {
     const db::AddReport r = store.add_study(s.name, s.description, s.fidelity, s.text, jobs);
     std::printf("regolith demo: study '%s' (%s fidelity): %zu jobs, %d new, %d already in %s\n", s.name.c_str(), s.fidelity.c_str(),
                 jobs.size(), r.added, r.reused, db_path.c_str());
+    if (r.spec_changed)
+      std::printf("regolith demo: %s held another version of study '%s'; its jobs stay in the study (regolith study remove %s --db %s,\n"
+                  "  then run the demo again, to start afresh)\n", db_path.c_str(), s.name.c_str(), s.name.c_str(), db_path.c_str());
   }
   std::fflush(stdout);
   RunOptions ro;

@@ -21,10 +21,16 @@ regolith_test(fitting_tests
   fitting/fit_test.cpp
 )
 
+regolith_test(reports_tests
+  reports/reports_test.cpp
+)
+target_include_directories(reports_tests PRIVATE ${PROJECT_SOURCE_DIR})
+
 regolith_test(runner_tests
   runner/cli_test.cpp
   runner/study_test.cpp
   runner/store_test.cpp
+  runner/report_test.cpp
 )
 target_compile_definitions(runner_tests PRIVATE REGOLITH_BIN="$<TARGET_FILE:regolith>" REGOLITH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(runner_tests regolith)

@@ -22,16 +22,7 @@ using test_process::run;
 
 const std::string kTiny = std::string(REGOLITH_SOURCE_DIR) + "/studies/tiny.toml";
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("regolith-test-" + std::to_string(getpid()) + "-" +
-                                        std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::string operator/(const std::string& name) const { return (path / name).string(); }
-};
+using test_process::TempDir;
 
 std::string bytes_of(const std::string& file) {
   std::ifstream f(file, std::ios::binary);
@@ -62,7 +53,7 @@ std::string results_without_timings(const std::string& db) {
                "r.t_over_wr, r.actual_slip, r.elements, r.sink_steps, r.drive_steps, r.bed_key FROM results r "
                "JOIN jobs j ON j.id = r.job_id ORDER BY j.identity") +
          query(db, "SELECT j.identity, s.* FROM series s JOIN jobs j ON j.id = s.job_id ORDER BY j.identity, s.idx") +
-         query(db, "SELECT j.identity, s.idx, s.t_s, s.wheel_x_m, hex(s.element_data), hex(s.contact_data) FROM snapshots s "
+         query(db, "SELECT j.identity, s.idx, s.t_s, s.wheel_x_m, hex(s.element_data), hex(s.contact_data), hex(s.element_body), hex(s.contact_pairs) FROM snapshots s "
                    "JOIN jobs j ON j.id = s.job_id ORDER BY j.identity, s.idx");
 }
 
@@ -373,8 +364,8 @@ TEST(Store, OlderSchemaIsMigratedForward) {
   ASSERT_EQ(run("study add " + kTiny + " --db " + db).code, 0);
   {
     db::Connection c(db, db::Connection::Mode::read_write);
-    c.exec("DROP TABLE fits; DROP TABLE surrogate_curves; DROP TABLE surrogates; DELETE FROM schema_version; "
-           "INSERT INTO schema_version VALUES (1)");
+    c.exec("DROP TABLE fits; DROP TABLE surrogate_curves; DROP TABLE surrogates; ALTER TABLE snapshots DROP COLUMN element_body; "
+           "ALTER TABLE snapshots DROP COLUMN contact_pairs; DELETE FROM schema_version; INSERT INTO schema_version VALUES (1)");
   }
   auto r = run("query \"SELECT 1\" --db " + db, true);
   EXPECT_NE(r.code, 0);
@@ -382,8 +373,10 @@ TEST(Store, OlderSchemaIsMigratedForward) {
   r = run("status --db " + db);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("pending 6"), std::string::npos) << r.out;
-  EXPECT_EQ(number(query(db, "SELECT version FROM schema_version")), 3);
+  EXPECT_EQ(number(query(db, "SELECT version FROM schema_version")), 4);
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM fits")), 0);
+  // Schema 4 added columns to a table schema 1 made.
+  EXPECT_EQ(number(query(db, "SELECT count(element_body) + count(contact_pairs) FROM snapshots")), 0);
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM surrogate_curves")), 0);
 }
 

@@ -1,6 +1,8 @@
 // Study files: expansion of sweeps, job identity, and the messages for bad files.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <map>
 #include <set>
 #include <string>
 
@@ -112,6 +114,23 @@ TEST(Study, BadFilesNameTheKeyTheValueAndWhatIsAllowed) {
   EXPECT_NE(e.find("TOML syntax"), std::string::npos) << e;
   e = error_of("[terrain]\ndepth = 0.05\n");
   EXPECT_NE(e.find("[study] section with a name is required"), std::string::npos) << e;
+}
+
+// Every study shipped in studies/ loads, with the job counts its comments promise.
+TEST(Study, TheShippedStudiesLoad) {
+  const std::map<std::string, std::size_t> jobs{{"tiny", 6}, {"earth_vs_moon", 8}, {"earth_vs_moon_full", 33}};
+  int seen = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(REGOLITH_SOURCE_DIR) + "/studies")) {
+    if (e.path().extension() != ".toml") continue;
+    const Study s = load_study(e.path().string());
+    EXPECT_FALSE(s.jobs.empty()) << e.path();
+    EXPECT_EQ(s.name, e.path().stem().string()) << "a study's name is its file's";
+    if (jobs.count(s.name)) {
+      EXPECT_EQ(s.jobs.size(), jobs.at(s.name)) << s.name;
+      ++seen;
+    }
+  }
+  EXPECT_EQ(seen, 3);
 }
 
 }  // namespace
