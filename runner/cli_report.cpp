@@ -380,7 +380,7 @@ class Report {
     };
     const One ones[] = {
         {"drawbar_pull", Quantity::drawbar_pull, 1, "Drawbar pull against slip", "drawbar pull DP, N",
-         "Drawbar pull of the whole wheel against slip, every group (PAPER.md Figs. 10 and 15)"},
+         "Drawbar pull of the whole wheel against slip, every group (Li et al. 2010, Figs. 10 and 15)"},
         {"torque", Quantity::torque, 1, "Drive torque against slip", "drive torque T, N m", "Drive torque against slip"},
         {"sinkage", Quantity::sinkage, 1000, "Rim sinkage against slip", "sinkage z, mm", "Rim sinkage during the drive against slip"},
     };
@@ -440,7 +440,7 @@ class Report {
       p.panels.push_back(pn);
     }
     plot(p, data, groups_.size() > 3 ? "Dynamic sinkage against time at each slip (the first three groups; PAPER.md Fig. 14)"
-                                     : "Dynamic sinkage against time at each slip (PAPER.md Fig. 14)");
+                                     : "Dynamic sinkage against time at each slip (Li et al. 2010, Fig. 14)");
 
     for (const Group& g : groups_) {
       const Job* j = shown(g);
@@ -481,7 +481,7 @@ class Report {
     page_.heading("Electrostatics against gravity");
     reports::DataFile data;
     reports::Panel pn;
-    pn.title = "Photoelectric force over weight of one grain (PAPER.md Eqs. 11, 12)";
+    pn.title = "Photoelectric force over weight of one grain (Li et al. 2010, Eqs. 11, 12)";
     pn.xlabel = "grain radius, µm";
     pn.ylabel = "F_E / F_g";
     pn.logx = pn.logy = true;
@@ -626,7 +626,7 @@ class Report {
       }
       speed.vmax = std::max(1e-12, percentile(speeds, 0.98));  // a few fast grains do not wash out the rest
       add_wheel(speed, last);
-      picture(speed, stem + "_speed", "Grain speed under the wheel, " + tag + " (PAPER.md Figs. 8, 9)");
+      picture(speed, stem + "_speed", "Grain speed under the wheel, " + tag + " (Li et al. 2010, Figs. 8, 9)");
 
       if (first.x.size() == last.x.size() && snaps.size() > 1) {
         reports::Picture disp = base;
@@ -641,7 +641,7 @@ class Report {
         }
         disp.vmax = std::max(1e-9, percentile(ds, 0.98));
         add_wheel(disp, last);
-        picture(disp, stem + "_displacement", "Grain displacement over the drive, " + tag + " (PAPER.md Fig. 13)");
+        picture(disp, stem + "_displacement", "Grain displacement over the drive, " + tag + " (Li et al. 2010, Fig. 13)");
 
         // Trajectories of the grains that moved most, through every snapshot.
         std::vector<std::pair<double, std::size_t>> moved;
@@ -665,7 +665,7 @@ class Report {
         add_wheel(paths, last);
         paths.note = "The " + std::to_string(moved.size()) + " grains that moved most; grains at the start of the drive in grey; each line joins a grain's " + std::to_string(snaps.size()) +
                      " stored positions, its dot the last.";
-        picture(paths, stem + "_trajectories", "Grain trajectories under the wheel, " + tag + " (PAPER.md Fig. 13)");
+        picture(paths, stem + "_trajectories", "Grain trajectories under the wheel, " + tag + " (Li et al. 2010, Fig. 13)");
       }
 
       reports::Picture net = base;
@@ -690,7 +690,7 @@ class Report {
       }
       add_wheel(net, last);
       net.note = "Each line joins the centres of two touching grains (or a grain and its contact with the wheel or a wall); its width and colour grow with the force.";
-      picture(net, stem + "_forces", "Contact-force network under the wheel, " + tag + " (PAPER.md Figs. 11, 12)");
+      picture(net, stem + "_forces", "Contact-force network under the wheel, " + tag + " (Li et al. 2010, Figs. 11, 12)");
 
       // Every snapshot of the job for ParaView.
       for (std::size_t k = 0; k < snaps.size(); ++k) {
