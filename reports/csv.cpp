@@ -16,7 +16,10 @@ std::string csv_quote(const std::string& f) {
 Csv::Csv(std::vector<std::string> header) : header_(std::move(header)) {}
 
 Csv& Csv::comment(const std::string& line) {
-  comments_.push_back(line);
+  std::string one = line;  // a line break would end the comment and start a record
+  for (char& c : one)
+    if (c == '\n' || c == '\r') c = ' ';
+  comments_.push_back(one);
   return *this;
 }
 

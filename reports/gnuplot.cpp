@@ -18,7 +18,10 @@ const std::vector<std::string> kPalette{"#1f77b4", "#d62728", "#2ca02c", "#9467b
 
 int DataFile::block(const std::string& comment, const std::vector<std::vector<double>>& rows) {
   if (blocks_ > 0) text_ += "\n\n";  // two blank lines end a gnuplot index block
-  text_ += "# index " + std::to_string(blocks_) + ": " + comment + "\n";
+  std::string line = comment;  // one comment line, whatever the label holds
+  for (char& c : line)
+    if (static_cast<unsigned char>(c) < 0x20) c = ' ';
+  text_ += "# index " + std::to_string(blocks_) + ": " + line + "\n";
   char b[32];
   for (const auto& r : rows) {
     for (std::size_t k = 0; k < r.size(); ++k) {
@@ -35,14 +38,15 @@ int DataFile::block(const std::string& comment, const std::vector<std::vector<do
 
 namespace {
 
-// A string in gnuplot's double quotes.
+// A string for a gnuplot script: single-quoted (gnuplot substitutes nothing inside those:
+// no backquoted commands, no escapes), a quote doubled, control characters as spaces.
 std::string quoted(const std::string& s) {
-  std::string o = "\"";
+  std::string o = "'";
   for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    o += c;
+    if (c == '\'') o += "''";
+    else o += static_cast<unsigned char>(c) < 0x20 ? ' ' : c;
   }
-  return o + "\"";
+  return o + "'";
 }
 
 std::string num(double v) {
@@ -100,7 +104,7 @@ std::string panel_commands(const Plot& p, const Panel& pn) {
 
 std::string gnuplot_script(const Plot& p) {
   std::ostringstream s;
-  s << "# regolith report plot '" << p.stem << "'. Re-render with: gnuplot " << p.stem << ".gp\n"
+  s << "# regolith report plot " << p.stem << ". Re-render with: gnuplot " << p.stem << ".gp\n"
     << "# (reads " << p.stem << ".dat, writes " << p.stem << ".png and " << p.stem << ".svg)\n";
   s << "set encoding utf8\nset datafile missing '?'\n";
   s << "set grid linecolor rgb '#d0d0d0'\nset key above box opaque maxcols 1\nset border linewidth 1.5\n";
@@ -125,34 +129,38 @@ std::string gnuplot_script(const Plot& p) {
 }
 
 std::optional<std::string> find_gnuplot() {
+  std::error_code ec;
+  const auto absolute = [&](const std::string& f) { return std::filesystem::absolute(f, ec).string(); };  // render changes folder
   if (const char* e = std::getenv("REGOLITH_GNUPLOT")) {
     if (*e == 0 || access(e, X_OK) != 0) return std::nullopt;
-    return std::string(e);
+    return absolute(e);
   }
   const char* path = std::getenv("PATH");
   std::stringstream dirs(path ? path : "/usr/bin:/bin");
   std::string d;
   while (std::getline(dirs, d, ':')) {
     const std::string f = (d.empty() ? "." : d) + "/gnuplot";
-    if (access(f.c_str(), X_OK) == 0) return f;
+    if (access(f.c_str(), X_OK) == 0) return absolute(f);
   }
   return std::nullopt;
 }
 
 void render(const std::string& gnuplot, const std::string& dir, const std::string& stem) {
-  const std::string log = dir + "/" + stem + ".log";
+  // Everything the child needs is made before fork(): after it only async-signal-safe calls.
+  const std::string log = dir + "/" + stem + ".log", script = stem + ".gp";
+  const char* argv[] = {gnuplot.c_str(), script.c_str(), nullptr};
   const pid_t pid = fork();
-  if (pid < 0) throw std::runtime_error("cannot start gnuplot (fork failed)");
+  if (pid < 0) throw std::runtime_error("cannot start gnuplot for " + script + ": fork failed");
   if (pid == 0) {
     const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd >= 0) dup2(fd, 1), dup2(fd, 2), close(fd);
-    if (chdir(dir.c_str()) != 0) _exit(126);
-    const std::string script = stem + ".gp";
-    execl(gnuplot.c_str(), gnuplot.c_str(), script.c_str(), static_cast<char*>(nullptr));
+    if (chdir(dir.c_str()) != 0) _exit(125);
+    execv(argv[0], const_cast<char* const*>(argv));
     _exit(127);
   }
   int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  pid_t waited;
+  while ((waited = waitpid(pid, &status, 0)) < 0 && errno == EINTR) {
   }
   std::ifstream in(log);
   std::stringstream messages;
@@ -160,8 +168,13 @@ void render(const std::string& gnuplot, const std::string& dir, const std::strin
   in.close();
   std::error_code ec;
   std::filesystem::remove(log, ec);
-  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
-    throw std::runtime_error("gnuplot failed on " + stem + ".gp: " + (messages.str().empty() ? "exit status " + std::to_string(WEXITSTATUS(status)) : messages.str()));
+  std::string why;
+  if (waited < 0) why = "lost track of the gnuplot process";
+  else if (WIFSIGNALED(status)) why = "gnuplot was killed by signal " + std::to_string(WTERMSIG(status));
+  else if (WEXITSTATUS(status) == 125) why = "cannot enter the folder " + dir;
+  else if (WEXITSTATUS(status) == 127) why = "cannot run " + gnuplot;
+  else if (WEXITSTATUS(status) != 0) why = "gnuplot exited with status " + std::to_string(WEXITSTATUS(status));
+  if (!why.empty()) throw std::runtime_error("gnuplot failed on " + script + ": " + why + (messages.str().empty() ? "" : ": " + messages.str()));
 }
 
 }  // namespace reports

@@ -1,10 +1,12 @@
 #include "reports/output_dir.hpp"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <set>
@@ -20,6 +22,17 @@ OutputDir::OutputDir(const std::string& target) : target_(target) {
     throw std::runtime_error("cannot write the report into " + target_ + ": it is a file, not a folder");
   fs::create_directories(target_, ec);
   if (ec) throw std::runtime_error("cannot write the report into " + target_ + ": " + ec.message());
+  // Staging and old folders of report runs that were killed (their process is gone) go.
+  for (const auto& e : fs::directory_iterator(target_, ec)) {
+    const std::string name = e.path().filename().string();
+    for (const char* prefix : {".report-staging-", ".report-old-"}) {
+      if (name.rfind(prefix, 0) != 0) continue;
+      char* end = nullptr;
+      const long pid = std::strtol(name.c_str() + std::strlen(prefix), &end, 10);
+      std::error_code rm;
+      if (end && *end == 0 && pid > 0 && kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) fs::remove_all(e.path(), rm);
+    }
+  }
   staging_ = (fs::path(target_) / (".report-staging-" + std::to_string(getpid()))).string();
   fs::remove_all(staging_, ec);
   if (!fs::create_directory(staging_, ec) || ec)
@@ -55,7 +68,7 @@ void OutputDir::add(const std::string& relative) {
   if (!has(relative)) files_.push_back(relative);
 }
 
-void OutputDir::commit() {
+void OutputDir::commit(const std::vector<std::string>& owned) {
   // Top-level entries of the staging folder, index.html last so a reader never finds an
   // index whose files are not there yet.
   std::vector<std::string> entries;
@@ -67,14 +80,27 @@ void OutputDir::commit() {
   std::error_code ec;
   fs::remove_all(old, ec);
   fs::create_directory(old, ec);
-  for (const std::string& e : entries) {
-    const fs::path to = fs::path(target_) / e;
-    if (fs::exists(to, ec)) {
-      fs::rename(to, old / e, ec);  // out of the way (a folder cannot be renamed over a full one)
-      if (ec) throw std::runtime_error("cannot replace " + to.string() + ": " + ec.message());
+  if (ec) throw std::runtime_error("cannot write the report into " + target_ + ": " + ec.message());
+  std::vector<std::pair<fs::path, fs::path>> moves;  // made so far, undone in reverse on failure
+  const auto move = [&](const fs::path& from, const fs::path& to) {
+    fs::rename(from, to, ec);
+    if (ec) throw std::runtime_error("cannot move " + from.string() + " to " + to.string() + ": " + ec.message());
+    moves.emplace_back(from, to);
+  };
+  try {
+    // What an earlier report wrote and this one does not goes with the rest of it.
+    for (const std::string& e : owned)
+      if (std::find(entries.begin(), entries.end(), e) == entries.end() && fs::exists(fs::path(target_) / e, ec))
+        move(fs::path(target_) / e, old / e);
+    for (const std::string& e : entries) {
+      const fs::path to = fs::path(target_) / e;
+      if (fs::exists(to, ec)) move(to, old / e);  // out of the way (a folder cannot be renamed over a full one)
+      move(fs::path(staging_) / e, to);
     }
-    fs::rename(fs::path(staging_) / e, to, ec);
-    if (ec) throw std::runtime_error("cannot move the report's " + e + " into " + target_ + ": " + ec.message());
+  } catch (const std::exception&) {
+    for (auto it = moves.rbegin(); it != moves.rend(); ++it) fs::rename(it->second, it->first, ec);  // the earlier report back
+    fs::remove_all(old, ec);
+    throw;
   }
   committed_ = true;
   fs::remove_all(old, ec);

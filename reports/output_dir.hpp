@@ -1,7 +1,8 @@
 // A report's folder written all or nothing: every file goes into a staging folder inside the
 // target first; commit() then moves each entry into place (index.html last) and drops what an
-// earlier report had there. Until commit, and when anything fails, the target holds what it
-// held before: no half-written report.
+// earlier report had there. Until commit, and when anything fails (commit included: its moves
+// are undone), the target holds what it held before: no half-written report. Staging folders
+// of killed runs are cleared the next time.
 #pragma once
 
 #include <string>
@@ -27,7 +28,9 @@ class OutputDir {
   bool has(const std::string& relative) const;
   void add(const std::string& relative);  // a file written through path() by someone else
 
-  void commit();
+  // owned: the top-level names a report writes; an earlier report's entry of those names that
+  // this one does not write goes too (no stale pictures of jobs no longer shown).
+  void commit(const std::vector<std::string>& owned = {});
   const std::string& target() const { return target_; }
   const std::string& staging() const { return staging_; }
 

@@ -42,12 +42,12 @@ constexpr double kPi = std::numbers::pi;
 std::string column_unit(std::string name) {
   for (const char* s : {"_mean", "_sd", "_se"})
     if (name.size() > std::strlen(s) && name.ends_with(s)) name.resize(name.size() - std::strlen(s));
+  if (name == "bed_seconds" || name == "wall_seconds") return "s";
+  if (name == "element_steps_per_s") return "1/s";
   const std::pair<const char*, const char*> units[] = {{"_Nm", "N m"}, {"_N", "N"}, {"_m_s2", "m/s^2"}, {"_m_s", "m/s"},
                                                        {"_m", "m"},    {"_s", "s"}, {"_rad", "rad"}};
   for (const auto& [suffix, unit] : units)
     if (name.ends_with(suffix)) return unit;
-  if (name == "bed_seconds" || name == "wall_seconds") return "s";
-  if (name == "element_steps_per_s") return "1/s";
   if (name == "elements" || name.ends_with("_steps") || name == "window_samples") return "count";
   if (name == "bed_key" || name == "engine_version") return "";
   return "-";
@@ -92,18 +92,29 @@ std::vector<std::vector<T>> columns(const std::vector<std::uint8_t>& blob, std::
   return out;
 }
 
+// A stored snapshot decoded and checked: every per-element array as long as the element
+// count, every per-contact array as long as the contact count, contact pairs naming elements
+// that exist. Throws std::runtime_error saying what is damaged; drops only what is optional
+// (bodies, pairs) when that alone is missing or out of range.
 Snap decode(const db::SnapshotRow& s) {
+  if (s.elements < 0 || s.contacts < 0) throw std::runtime_error("negative element or contact count");
   Snap o;
   o.t = s.t, o.wx = s.wheel_x, o.wy = s.wheel_y, o.wa = s.wheel_angle;
   const auto ne = static_cast<std::size_t>(s.elements), nc = static_cast<std::size_t>(s.contacts);
   auto e = columns<float>(s.element_data, 5, ne, "element_data");
-  if (!e[0].empty()) o.x = e[0], o.y = e[1], o.r = e[2], o.vx = e[3], o.vy = e[4];
+  if (e[0].size() != ne) throw std::runtime_error("no element data");
+  o.x = e[0], o.y = e[1], o.r = e[2], o.vx = e[3], o.vy = e[4];
   auto c = columns<float>(s.contact_data, 4, nc, "contact_data");
-  if (!c[0].empty()) o.cx = c[0], o.cy = c[1], o.cfx = c[2], o.cfy = c[3];
+  if (c[0].size() == nc) o.cx = c[0], o.cy = c[1], o.cfx = c[2], o.cfy = c[3];
   auto b = columns<std::int32_t>(s.element_body, 1, ne, "element_body");
-  if (!b[0].empty()) o.body = b[0];
+  if (b[0].size() == ne) o.body = b[0];
   auto p = columns<std::int32_t>(s.contact_pairs, 2, nc, "contact_pairs");
-  if (!p[0].empty()) o.ca = p[0], o.cb = p[1];
+  if (p[0].size() == nc && o.cx.size() == nc) {
+    bool ok = true;
+    for (std::size_t k = 0; k < nc && ok; ++k)
+      ok = p[0][k] >= 0 && static_cast<std::size_t>(p[0][k]) < ne && (p[1][k] < 0 || static_cast<std::size_t>(p[1][k]) < ne);
+    if (ok) o.ca = p[0], o.cb = p[1];
+  }
   return o;
 }
 
@@ -299,6 +310,7 @@ class Report {
       const auto f = std::find_if(fits.begin(), fits.end(), [&](const db::FitRow& r) {
         return r.group_key == p.group_key && r.quantity == p.quantity && r.model == p.model;
       });
+      if (f == fits.end()) continue;  // refitted between the two reads
       csv.begin_row().cell(p.group_key).cell(p.quantity).cell(p.model).cell(p.name).cell(p.value).cell(p.se).cell(p.unit);
       csv.cell(f->points).cell(f->r2).cell(f->rmse).cell(f->aicc).cell(f->loo_rmse).cell(f->converged ? 1 : 0).cell(f->equation);
     }
@@ -439,7 +451,7 @@ class Report {
       }
       p.panels.push_back(pn);
     }
-    plot(p, data, groups_.size() > 3 ? "Dynamic sinkage against time at each slip (the first three groups; PAPER.md Fig. 14)"
+    plot(p, data, groups_.size() > 3 ? "Dynamic sinkage against time at each slip (the first three groups; Li et al. 2010, Fig. 14)"
                                      : "Dynamic sinkage against time at each slip (Li et al. 2010, Fig. 14)");
 
     for (const Group& g : groups_) {
@@ -447,7 +459,7 @@ class Report {
       if (!series.count(j->r.job)) series[j->r.job] = store_.series(j->r.job);
       const auto& s = series[j->r.job];
       if (s.empty()) continue;
-      const double window = std::stod(j->p.at("window"));
+      const double window = inputs_from_params(j->r.params).test.window;
       const double t_end = s.back().t;
       reports::DataFile d;
       std::vector<std::vector<double>> rows;
@@ -510,11 +522,14 @@ class Report {
       const int b = data.block(label, line);
       pn.layers.push_back({reports::Layer::Style::line, b, "1:2", label, g.colour, charged ? 1 : 2});
       // The bed's radii, from the first snapshot of the group's shown job.
-      const auto snaps = store_.snapshots(shown(g)->r.job);
+      const std::vector<Snap> snaps = snapshots_of(*shown(g));
       if (!snaps.empty()) {
-        const Snap s = decode(snaps.front());
+        const Snap& s = snaps.front();
+        const WheelInputs shown_in = inputs_from_params(shown(g)->r.params);
+        const int wheel_body = s.body.empty() ? -1 : *std::max_element(s.body.begin(), s.body.end());
         for (std::size_t e = 0; e < s.r.size(); ++e)
-          if (s.body.empty() || s.body[e] != s.body.back()) rmin = std::min<double>(rmin, s.r[e]), rmax = std::max<double>(rmax, s.r[e]);
+          if (shown_in.geometry != "clump" || s.body.empty() || s.body[e] != wheel_body)  // grains only
+            rmin = std::min<double>(rmin, s.r[e]), rmax = std::max<double>(rmax, s.r[e]);
       }
       const double rd = 0.5e-3;  // the paper's example grain
       rows.push_back({g.key, label, num(number(*j, "charge_ratio_max")), num(number(*j, "charge_ratio_mean")),
@@ -568,19 +583,31 @@ class Report {
     }
   }
 
+  // A job's snapshots, decoded; a damaged one is left out with a warning naming it.
+  std::vector<Snap> snapshots_of(const Job& j) {
+    std::vector<Snap> out;
+    const auto rows = store_.snapshots(j.r.job);
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      try {
+        out.push_back(decode(rows[k]));
+      } catch (const std::exception& e) {
+        warnings_.push_back("job " + std::to_string(j.r.job) + ", snapshot " + std::to_string(k) + " is damaged (" + e.what() + "): left out");
+      }
+    }
+    return out;
+  }
+
   void pictures() {
     bool heading = false;
     for (const Group& g : groups_) {
       const Job* j = shown(g);
-      const auto rows = store_.snapshots(j->r.job);
-      if (rows.size() < 1) continue;
+      std::vector<Snap> snaps = snapshots_of(*j);
+      if (snaps.empty()) continue;
       if (!heading) {
         page_.heading("The soil under the wheel");
         page_.paragraph("One job per group (the slip nearest 0.3), at the end of its drive. Grains as disks to scale; the wheel in grey.");
         heading = true;
       }
-      std::vector<Snap> snaps;
-      for (const auto& r : rows) snaps.push_back(decode(r));
       const Snap& first = snaps.front();
       const Snap& last = snaps.back();
       const WheelInputs in = inputs_from_params(j->r.params);
@@ -658,7 +685,8 @@ class Report {
         paths.vmin = moved.empty() ? 0 : 1000 * moved.back().first;
         for (const auto& [d, e] : moved) {
           reports::Path path;
-          for (const Snap& s : snaps) path.points.push_back({s.x[e], s.y[e]});
+          for (const Snap& s : snaps)
+            if (s.x.size() == first.x.size()) path.points.push_back({s.x[e], s.y[e]});
           path.value = 1000 * d;
           paths.paths.push_back(path);
         }
@@ -806,7 +834,7 @@ std::string write_report(const ReportOptions& o) {
   reports::OutputDir out(o.out);
   Report r(o, store, out);
   const std::string index = r.write();
-  out.commit();
+  out.commit({"index.html", "jobs.csv", "curves.csv", "fits.csv", "surrogate.csv", "plots", "pictures", "series", "snapshots"});
   if (!o.quiet) {
     for (const std::string& w : r.warnings()) std::fprintf(stderr, "regolith report: %s\n", w.c_str());
     std::printf("wrote %zu files to %s\n", out.files().size(), o.out.c_str());

@@ -61,7 +61,7 @@ struct Shared {
   std::vector<std::string> messages;  // failures, to print above the live lines
   // Beds being built in this process, so two jobs of one setting build it once.
   std::map<std::string, std::shared_future<std::shared_ptr<const dem::scenes::Bed>>> beds;
-  std::set<std::string> reserved;  // beds a slot has claimed a job for and not started yet
+  std::map<std::string, int> reserved;  // beds a slot (the value) has claimed a job for and not started yet
 };
 
 class Timer {
@@ -191,7 +191,7 @@ class Slot {
     std::vector<std::int64_t> skip;
     std::optional<db::Claim> c;
     std::string key;
-    for (int tries = 0; tries < 64; ++tries) {
+    for (int tries = 0; tries < 16; ++tries) {
       c = store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts, skip);
       if (!c || c->has_checkpoint) break;
       key = job_bed_key(*c);
@@ -209,7 +209,7 @@ class Slot {
     if (c && !c->has_checkpoint && !key.empty()) {
       std::lock_guard lock(sh_.m);
       if (!sh_.beds.count(key) && !sh_.reserved.count(key)) {
-        sh_.reserved.insert(key);
+        sh_.reserved.emplace(key, index_);
         reserved_ = key;
       }
     }
@@ -226,10 +226,11 @@ class Slot {
     }
   }
 
-  void drop_reservation() {
+  void drop_reservation() {  // only this slot's own: the key may have been reserved again by another since
     if (reserved_.empty()) return;
     std::lock_guard lock(sh_.m);
-    sh_.reserved.erase(reserved_);
+    const auto it = sh_.reserved.find(reserved_);
+    if (it != sh_.reserved.end() && it->second == index_) sh_.reserved.erase(it);
     reserved_.clear();
   }
 

@@ -68,11 +68,11 @@ TEST(Gnuplot, ScriptReadsItsDataBlocksAndWritesBothFormats) {
   pn.layers.push_back({reports::Layer::Style::line, 1, "1:2", "", 1, 1});
   p.panels.push_back(pn);
   const std::string s = reports::gnuplot_script(p);
-  EXPECT_NE(s.find("\"dp.dat\" index 0 using 1:2:3 with yerrorbars"), std::string::npos);
+  EXPECT_NE(s.find("'dp.dat' index 0 using 1:2:3 with yerrorbars"), std::string::npos);
   EXPECT_NE(s.find("index 1 using 1:2 with lines"), std::string::npos);
-  EXPECT_NE(s.find("set output \"dp.png\""), std::string::npos);
-  EXPECT_NE(s.find("set output \"dp.svg\""), std::string::npos);
-  EXPECT_NE(s.find("a \\\"quoted\\\" title"), std::string::npos);
+  EXPECT_NE(s.find("set output 'dp.png'"), std::string::npos);
+  EXPECT_NE(s.find("set output 'dp.svg'"), std::string::npos);
+  EXPECT_NE(s.find("'a \"quoted\" title'"), std::string::npos);
 }
 
 TEST(Gnuplot, RendersPngAndSvgOfTheDeclaredSize) {
@@ -92,6 +92,17 @@ TEST(Gnuplot, RendersPngAndSvgOfTheDeclaredSize) {
   reports::render(*gp, dir.string(), "square");
   EXPECT_EQ(png_size((dir / "square.png").string()), std::make_pair(900, 600));
   EXPECT_EQ(xml_problem(read((dir / "square.svg").string())), "");
+  // Titles are text, never commands: a backquote, quotes and a line break in a label (labels
+  // come from shared stores) are drawn, not run.
+  const fs::path marker = dir / "ran";
+  p.stem = "hostile";
+  p.panels[0].title = "it's `touch " + marker.string() + "` \"x\"\nnext line";
+  p.panels[0].layers[0].title = "label `touch " + marker.string() + "`";
+  std::ofstream(dir / "hostile.dat") << d.str();
+  std::ofstream(dir / "hostile.gp") << reports::gnuplot_script(p);
+  reports::render(*gp, dir.string(), "hostile");
+  EXPECT_FALSE(fs::exists(marker)) << "a label ran as a command";
+  EXPECT_TRUE(png_size((dir / "hostile.png").string()));
   // A broken script is an error with gnuplot's message, not a silent empty picture.
   std::ofstream(dir / "bad.gp") << "plot 'no-such-file.dat'\n";
   EXPECT_THROW(reports::render(*gp, dir.string(), "bad"), std::runtime_error);
@@ -194,6 +205,27 @@ TEST(OutputDir, CommitReplacesTheOldReportAndAFailureLeavesItWhole) {
     EXPECT_EQ(e.path().filename().string().find(".report-"), std::string::npos);
   }
   EXPECT_EQ(entries, 3);
+  fs::remove_all(dir);
+}
+
+TEST(OutputDir, WhatTheNewReportNoLongerWritesGoesAndKilledRunsLeaveNothing) {
+  const fs::path dir = fresh_dir("owned");
+  fs::create_directories(dir / ".report-staging-999999999");  // a run killed long ago (no such process)
+  std::ofstream(dir / ".report-staging-999999999" / "half.png") << "x";
+  {
+    reports::OutputDir o(dir.string());
+    o.write("index.html", "one");
+    o.write("snapshots/job1_0_grains.vtp", "old");
+    o.commit({"index.html", "snapshots", "pictures"});
+  }
+  EXPECT_FALSE(fs::exists(dir / ".report-staging-999999999"));
+  {
+    reports::OutputDir o(dir.string());
+    o.write("index.html", "two");  // this report has no snapshots
+    o.commit({"index.html", "snapshots", "pictures"});
+  }
+  EXPECT_EQ(read((dir / "index.html").string()), "two");
+  EXPECT_FALSE(fs::exists(dir / "snapshots"));
   fs::remove_all(dir);
 }
 

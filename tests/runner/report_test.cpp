@@ -164,6 +164,11 @@ TEST(Report, ListsFailedJobsRendersTheRestAndNeedsNoGnuplotForItsData) {
     c.exec("UPDATE jobs SET status = 'failed', attempts = 3, error = 'overlap guard: element 12 overlaps 40 % of its radius' "
            "WHERE id = (SELECT min(id) FROM jobs WHERE status = 'pending')");
   }
+  {  // the finished jobs' snapshots as a store older than schema 4 has them, and one damaged
+    db::Connection c(db, db::Connection::Mode::read_write);
+    c.exec("UPDATE snapshots SET element_body = NULL, contact_pairs = NULL");
+    c.exec("UPDATE snapshots SET element_data = zeroblob(10) WHERE idx = 1");
+  }
   // Without gnuplot: CSV, scripts and pictures, and a message naming the package.
   const fs::path plain = tmp / "plain";
   setenv("REGOLITH_GNUPLOT", "", 1);
@@ -171,6 +176,7 @@ TEST(Report, ListsFailedJobsRendersTheRestAndNeedsNoGnuplotForItsData) {
   unsetenv("REGOLITH_GNUPLOT");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("gnuplot-nox"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("snapshot 1 is damaged"), std::string::npos) << r.out;
   EXPECT_FALSE(files_under(plain / "plots", ".gp").empty());
   EXPECT_FALSE(files_under(plain / "plots", ".dat").empty());
   EXPECT_TRUE(files_under(plain / "plots", ".png").empty());
