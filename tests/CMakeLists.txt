@@ -1,10 +1,17 @@
 # GoogleTest suites mirroring the source folders.
 include(GoogleTest)
 
+# Under REGOLITH_SANITIZE the tests (and the regolith processes they start) read the
+# LeakSanitizer suppressions of third-party caches.
+set(regolith_test_env "")
+if(REGOLITH_SANITIZE)
+  set(regolith_test_env "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
+endif()
+
 function(regolith_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE regolith_runner GTest::gtest_main)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "${regolith_test_env}")
 endfunction()
 
 regolith_test(dem_tests
