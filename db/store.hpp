@@ -17,7 +17,7 @@
 
 namespace db {
 
-inline constexpr int kSchemaVersion = 4;  // 2: fits, 3: surrogates, 4: snapshot bodies and contact pairs
+inline constexpr int kSchemaVersion = 5;  // 2: fits, 3: surrogates, 4: snapshot bodies and contact pairs, 5: energy budget
 
 // The documented schema: every table and column with its meaning (`regolith query --schema`).
 std::string schema_reference();

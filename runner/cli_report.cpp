@@ -45,7 +45,7 @@ std::string column_unit(std::string name) {
   if (name == "bed_seconds" || name == "wall_seconds") return "s";
   if (name == "element_steps_per_s") return "1/s";
   const std::pair<const char*, const char*> units[] = {{"_Nm", "N m"}, {"_N", "N"}, {"_m_s2", "m/s^2"}, {"_m_s", "m/s"},
-                                                       {"_m", "m"},    {"_s", "s"}, {"_rad", "rad"}};
+                                                       {"_m", "m"},    {"_s", "s"}, {"_rad", "rad"}, {"_J", "J"}};
   for (const auto& [suffix, unit] : units)
     if (name.ends_with(suffix)) return unit;
   if (name == "elements" || name.ends_with("_steps") || name == "window_samples") return "count";

@@ -136,6 +136,9 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
       .field("forward_speed_m_s", r.forward_speed)
       .field("electrostatic_to_gravity_max", r.charge_ratio_max)
       .field("electrostatic_to_gravity_mean", r.charge_ratio_mean)
+      .field("drive_work_J", r.drive_work)
+      .field("drive_dissipated_J", r.drive_dissipated)
+      .field("drive_energy_balance", r.drive_energy_balance)
       .field("bed_key", bed.key)
       .field("bed_from_cache", from_cache)
       .field("bed_length_m", bs.length)
@@ -171,6 +174,8 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
               100 * t.window, t.travel);
   if (bs.charge.scale > 0)
     std::printf("  electrostatic / gravitational force: max %.3g, mean %.3g\n", r.charge_ratio_max, r.charge_ratio_mean);
+  std::printf("  energy over the drive: work in %.4g J, dissipated %.4g J, books close to %.2g of the work\n", r.drive_work,
+              r.drive_dissipated, r.drive_energy_balance);
   std::printf("  cost %.1f s (bed %.1f s), dt %.3e s, %lld + %lld + %lld steps\n", seconds, bed_seconds, r.dt,
               static_cast<long long>(r.lower_steps), static_cast<long long>(r.sink_steps), static_cast<long long>(r.drive_steps));
 }

@@ -179,7 +179,7 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& b
 
 namespace {
 constexpr char kWheelMagic[8] = {'R', 'G', 'L', 'W', 'H', 'E', 'E', 'L'};
-constexpr std::uint32_t kWheelFormat = 2;  // 2: snapshots hold bodies and contact pairs
+constexpr std::uint32_t kWheelFormat = 3;  // 2: snapshots hold bodies and contact pairs, 3: the drive's energy budget
 }  // namespace
 
 std::vector<std::uint8_t> WheelTest::save() const {
@@ -189,13 +189,13 @@ std::vector<std::uint8_t> WheelTest::save() const {
   w.vec(world_.save());
   w.pod(static_cast<std::uint8_t>(phase_));
   w.pod<std::int32_t>(wheel_);
-  for (double v : {load_per_m_, omega_, rim_radius_, surface_, drive_t0_, block_fy_, block_vy_}) w.pod(v);
+  for (double v : {load_per_m_, omega_, rim_radius_, surface_, drive_t0_, block_fy_, block_vy_, e0_work_, e0_dissipated_, e0_residual_}) w.pod(v);
   for (std::int64_t v : {step_in_phase_, drive_steps_, block_n_, block_len_, series_every_}) w.pod(v);
   w.pod<std::uint64_t>(next_snapshot_);
   for (const auto* v : {&w_dp_, &w_fz_, &w_t_, &w_z_, &w_zl_, &w_tp_, &w_slip_}) w.vec(*v);
   const WheelResult& r = result_;
   for (double v : {r.load, r.static_sinkage, r.static_lug_sinkage, r.static_vertical, r.surface_y, r.rim_speed, r.forward_speed,
-                   r.charge_ratio_max, r.charge_ratio_mean, r.gravity, r.dt})
+                   r.charge_ratio_max, r.charge_ratio_mean, r.gravity, r.dt, r.drive_work, r.drive_dissipated, r.drive_energy_balance})
     w.pod(v);
   for (std::int64_t v : {r.resettle_steps, r.lower_steps, r.sink_steps, r.drive_steps}) w.pod(v);
   w.pod<std::int32_t>(r.elements);
@@ -234,13 +234,15 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const BedSpec& bed_spec, std::sp
   phase_ = static_cast<WheelPhase>(phase);
   wheel_ = r.pod<std::int32_t>();
   if (wheel_ < Bed::kFirstGrain || wheel_ != world_.body_count() - 1) ByteReader::fail("wheel body " + std::to_string(wheel_));
-  for (double* v : {&load_per_m_, &omega_, &rim_radius_, &surface_, &drive_t0_, &block_fy_, &block_vy_}) *v = r.pod<double>();
+  for (double* v : {&load_per_m_, &omega_, &rim_radius_, &surface_, &drive_t0_, &block_fy_, &block_vy_, &e0_work_, &e0_dissipated_, &e0_residual_})
+    *v = r.pod<double>();
   for (std::int64_t* v : {&step_in_phase_, &drive_steps_, &block_n_, &block_len_, &series_every_}) *v = r.pod<std::int64_t>();
   next_snapshot_ = r.pod<std::uint64_t>();
   for (auto* v : {&w_dp_, &w_fz_, &w_t_, &w_z_, &w_zl_, &w_tp_, &w_slip_}) r.vec(*v);
   WheelResult& res = result_;
   for (double* v : {&res.load, &res.static_sinkage, &res.static_lug_sinkage, &res.static_vertical, &res.surface_y, &res.rim_speed,
-                    &res.forward_speed, &res.charge_ratio_max, &res.charge_ratio_mean, &res.gravity, &res.dt})
+                    &res.forward_speed, &res.charge_ratio_max, &res.charge_ratio_mean, &res.gravity, &res.dt, &res.drive_work,
+                    &res.drive_dissipated, &res.drive_energy_balance})
     *v = r.pod<double>();
   for (std::int64_t* v : {&res.resettle_steps, &res.lower_steps, &res.sink_steps, &res.drive_steps}) *v = r.pod<std::int64_t>();
   res.elements = r.pod<std::int32_t>();
@@ -337,6 +339,14 @@ void WheelTest::take_snapshot() {
 }
 
 void WheelTest::finish() {
+  {
+    const Energy& e = world_.energy();
+    const double B = spec_.wheel.width;
+    result_.drive_work = (e.work_input - e0_work_) * B;
+    result_.drive_dissipated = (e.dissipated_damping + e.dissipated_friction - e0_dissipated_) * B;
+    const double miss = (world_.energy_residual() - e0_residual_) * B;
+    result_.drive_energy_balance = result_.drive_work != 0 ? miss / std::fabs(result_.drive_work) : miss;
+  }
   result_.drawbar_pull = steady_stats(w_dp_);
   result_.vertical = steady_stats(w_fz_);
   result_.torque = steady_stats(w_t_);
@@ -403,6 +413,10 @@ bool WheelTest::advance(std::int64_t max_steps) {
         break;
       }
       case WheelPhase::drive: {
+        if (step_in_phase_ == 1) {  // the books after the step that set the drive going
+          const Energy& e = world_.energy();
+          e0_work_ = e.work_input, e0_dissipated_ = e.dissipated_damping + e.dissipated_friction, e0_residual_ = world_.energy_residual();
+        }
         const bool in_window = step_in_phase_ > static_cast<std::int64_t>((1 - spec_.window) * static_cast<double>(drive_steps_));
         const bool series = step_in_phase_ % series_every_ == 0 || step_in_phase_ == drive_steps_;
         if (in_window || series) {

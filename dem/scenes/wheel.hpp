@@ -102,6 +102,10 @@ struct WheelResult {
   double slip = 0;                  // actual slip over the window
   double rim_speed = 0, forward_speed = 0;  // m/s
   double charge_ratio_max = 0, charge_ratio_mean = 0;
+  // The drive's energy budget, whole wheel (x B), from its first step to its last: the work of
+  // the prescribed motion, what the dashpots and sliding dissipated, and how far the change of
+  // mechanical energy plus the dissipation misses that work, relative to the work.
+  double drive_work = 0, drive_dissipated = 0, drive_energy_balance = 0;  // J, J, -
   std::int64_t resettle_steps = 0, lower_steps = 0, sink_steps = 0, drive_steps = 0;
   double gravity = 0;               // of the soil during the test, m/s^2
   double dt = 0;
@@ -159,6 +163,7 @@ class WheelTest {
   std::vector<double> w_dp_, w_fz_, w_t_, w_z_, w_zl_, w_tp_, w_slip_;
   std::size_t next_snapshot_ = 0;
   std::int64_t series_every_ = 1;
+  double e0_work_ = 0, e0_dissipated_ = 0, e0_residual_ = 0;  // the world's energy books after the drive's first step
   WheelResult result_;
 };
 

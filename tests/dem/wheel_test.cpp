@@ -99,6 +99,8 @@ TEST(Wheel, CheckpointResumesToTheSameBits) {
   EXPECT_EQ(std::bit_cast<std::uint64_t>(r.torque.se), std::bit_cast<std::uint64_t>(whole.torque.se));
   EXPECT_EQ(std::bit_cast<std::uint64_t>(r.static_sinkage), std::bit_cast<std::uint64_t>(whole.static_sinkage));
   EXPECT_EQ(r.sink_steps, whole.sink_steps);
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drive_energy_balance), std::bit_cast<std::uint64_t>(whole.drive_energy_balance));
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drive_work), std::bit_cast<std::uint64_t>(whole.drive_work));
   ASSERT_EQ(r.series.size(), whole.series.size());
   EXPECT_EQ(std::memcmp(r.series.data(), whole.series.data(), r.series.size() * sizeof(WheelSample)), 0);
   ASSERT_EQ(r.snapshots.size(), whole.snapshots.size());
@@ -120,6 +122,15 @@ TEST(Wheel, DrawbarPullGrowsWithSlip) {
       << "DP at i = 0.1: " << low.drawbar_pull.mean << " +- " << low.drawbar_pull.se << " N, at i = 0.6: "
       << high.drawbar_pull.mean << " +- " << high.drawbar_pull.se << " N";
   EXPECT_GT(high.torque.mean, 0.0);
+  // The drive's energy books close: the change of mechanical energy plus what the dashpots and
+  // sliding took equals the work of the prescribed motion, to the integrator's bookkeeping
+  // error (dissipation is booked at half-step velocities: O(dt / t_contact), under 1 % here).
+  for (const WheelResult* r : {&low, &high}) {
+    EXPECT_GT(r->drive_work, 0.0);
+    EXPECT_GT(r->drive_dissipated, 0.0);
+    EXPECT_LT(std::fabs(r->drive_energy_balance), 0.02) << "work " << r->drive_work << " J, dissipated " << r->drive_dissipated << " J";
+  }
+  EXPECT_GT(high.drive_work, low.drive_work);  // more slip, more work for the same travel
 }
 
 // The same bed, formed at 9.81 m/s^2 as a lab bed would be, tested at Earth gravity and taken

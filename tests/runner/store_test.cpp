@@ -365,7 +365,9 @@ TEST(Store, OlderSchemaIsMigratedForward) {
   {
     db::Connection c(db, db::Connection::Mode::read_write);
     c.exec("DROP TABLE fits; DROP TABLE surrogate_curves; DROP TABLE surrogates; ALTER TABLE snapshots DROP COLUMN element_body; "
-           "ALTER TABLE snapshots DROP COLUMN contact_pairs; DELETE FROM schema_version; INSERT INTO schema_version VALUES (1)");
+           "ALTER TABLE snapshots DROP COLUMN contact_pairs; ALTER TABLE results DROP COLUMN drive_work_J; "
+           "ALTER TABLE results DROP COLUMN drive_dissipated_J; ALTER TABLE results DROP COLUMN drive_energy_balance; "
+           "DELETE FROM schema_version; INSERT INTO schema_version VALUES (1)");
   }
   auto r = run("query \"SELECT 1\" --db " + db, true);
   EXPECT_NE(r.code, 0);
@@ -373,10 +375,11 @@ TEST(Store, OlderSchemaIsMigratedForward) {
   r = run("status --db " + db);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("pending 6"), std::string::npos) << r.out;
-  EXPECT_EQ(number(query(db, "SELECT version FROM schema_version")), 4);
+  EXPECT_EQ(number(query(db, "SELECT version FROM schema_version")), 5);
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM fits")), 0);
   // Schema 4 added columns to a table schema 1 made.
   EXPECT_EQ(number(query(db, "SELECT count(element_body) + count(contact_pairs) FROM snapshots")), 0);
+  EXPECT_EQ(number(query(db, "SELECT count(drive_energy_balance) FROM results")), 0);
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM surrogate_curves")), 0);
 }
 
