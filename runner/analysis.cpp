@@ -123,17 +123,18 @@ std::vector<std::string> surrogate_axes(db::Store& store, const std::string& stu
   return axes;
 }
 
-fitting::Surrogate surrogate_of(const db::SurrogateRow& r) {
-  std::vector<fitting::SurrogateCurve> curves;
-  for (const db::SurrogateCurveRow& c : r.curves) {
-    fitting::SurrogateCurve x;
-    x.key = c.group_key, x.model = c.model, x.at = split_numbers(c.at), x.params = split_numbers(c.params);
-    x.covariance = split_numbers(c.covariance), x.slip_min = c.slip_min, x.slip_max = c.slip_max, x.points = c.points;
-    curves.push_back(x);
-  }
-  return fitting::Surrogate(split_fields(r.axes, ','), curves, r.loo_job_rmse, r.loo_group_rmse);
+fitting::SurrogateCurve surrogate_curve_of(const db::SurrogateCurveRow& c) {
+  fitting::SurrogateCurve x;
+  x.key = c.group_key, x.model = c.model, x.at = split_numbers(c.at), x.params = split_numbers(c.params);
+  x.covariance = split_numbers(c.covariance), x.slip_min = c.slip_min, x.slip_max = c.slip_max, x.points = c.points;
+  return x;
 }
 
+fitting::Surrogate surrogate_of(const db::SurrogateRow& r) {
+  std::vector<fitting::SurrogateCurve> curves;
+  for (const db::SurrogateCurveRow& c : r.curves) curves.push_back(surrogate_curve_of(c));
+  return fitting::Surrogate(split_fields(r.axes, ','), curves, r.loo_job_rmse, r.loo_group_rmse);
+}
 
 std::vector<db::SurrogateRow> build_surrogates(const Loaded& l, const std::vector<std::string>& axes, const std::vector<Quantity>& qs,
                                                std::map<std::string, std::vector<std::string>>* left) {

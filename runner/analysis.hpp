@@ -51,6 +51,7 @@ std::vector<db::SurrogateRow> build_surrogates(const Loaded& l, const std::vecto
                                                const std::vector<fitting::Quantity>& qs,
                                                std::map<std::string, std::vector<std::string>>* left = nullptr);
 fitting::Surrogate surrogate_of(const db::SurrogateRow& r);
+fitting::SurrogateCurve surrogate_curve_of(const db::SurrogateCurveRow& c);  // a stored curve, its lists parsed
 
 // The surrogate on the export grid: every group's curve at slip 0, 0.05, ..., 1.
 struct SurrogateGridPoint {

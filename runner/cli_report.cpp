@@ -187,20 +187,13 @@ class Report {
     return nullptr;
   }
 
-  static fitting::SurrogateCurve curve_of(const db::SurrogateCurveRow& c) {
-    fitting::SurrogateCurve x;
-    x.key = c.group_key, x.model = c.model, x.at = split_numbers(c.at), x.params = split_numbers(c.params);
-    x.covariance = split_numbers(c.covariance), x.slip_min = c.slip_min, x.slip_max = c.slip_max, x.points = c.points;
-    return x;
-  }
-
   // The fitted curve of a group on a slip grid: slip, value, its standard error, and the 95 %
   // prediction band of one more job (the curve's error and the jobs' scatter about it).
   std::vector<std::array<double, 5>> curve_grid(Quantity q, const Group& g) const {
     std::vector<std::array<double, 5>> rows;
     const db::SurrogateCurveRow* c = curve(q, g.key);
     if (!c) return rows;
-    const fitting::SurrogateCurve sc = curve_of(*c);
+    const fitting::SurrogateCurve sc = surrogate_curve_of(*c);
     double ss = 0;
     int n = 0;
     for (const Job* j : g.jobs) {
