@@ -37,8 +37,8 @@ void stat_json(Json& j, const char* key, const dem::scenes::SteadyStats& s, cons
 void run_wheel(WheelCommand c, const CLI::App& cmd) {
   if (cmd.count("--depth")) c.in.depth = c.in.bed.depth;
   if (cmd.count("--size-scale")) c.in.size_scale = c.in.bed.size_scale;
-  if (cmd.count("--bed-gravity") && !(c.in.bed_gravity >= 0))
-    throw std::invalid_argument("--bed-gravity = " + std::to_string(c.in.bed_gravity) + " m/s^2 must be >= 0");
+  if (cmd.count("--bed-gravity") && !(c.in.bed_gravity > 0))
+    throw std::invalid_argument("--bed-gravity = " + std::to_string(c.in.bed_gravity) + " m/s^2 must be > 0: a bed settles under its own weight");
   if (cmd.count("--load-gravity") && !(c.in.load_gravity > 0))
     throw std::invalid_argument("--load-gravity = " + std::to_string(c.in.load_gravity) + " m/s^2 must be > 0");
   const WheelSetup setup = resolve(c.in);

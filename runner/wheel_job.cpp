@@ -22,10 +22,20 @@ void apply_fidelity(WheelInputs& in) {
 
 WheelSetup resolve(WheelInputs in) {
   using dem::num;
+  const bool load_defaulted = in.load_gravity < 0;
   apply_fidelity(in);
-  if (!(in.gravity >= 0)) throw std::invalid_argument("gravity = " + num(in.gravity) + " m/s^2 must be >= 0");
-  if (!(in.bed_gravity >= 0)) throw std::invalid_argument("bed_gravity = " + num(in.bed_gravity) + " m/s^2 must be >= 0");
-  if (!(in.load_gravity > 0)) throw std::invalid_argument("load_gravity = " + num(in.load_gravity) + " m/s^2 must be > 0");
+  // A bed settles under its weight, and is settled again at the test's gravity before the
+  // wheel comes: neither can happen without gravity, so zero is refused here with the reason
+  // rather than left to run out of settling steps.
+  if (!(in.gravity > 0))
+    throw std::invalid_argument("gravity = " + num(in.gravity) +
+                                " m/s^2 must be > 0: the soil is settled at the test's gravity before the wheel comes, which takes "
+                                "weight (0.1 m/s^2 runs)");
+  if (!(in.bed_gravity > 0))
+    throw std::invalid_argument("bed_gravity = " + num(in.bed_gravity) + " m/s^2 must be > 0: a bed settles under its own weight");
+  if (!(in.load_gravity > 0))
+    throw std::invalid_argument("load_gravity = " + num(in.load_gravity) + " m/s^2 must be > 0" +
+                                (load_defaulted ? " (it follows gravity unless given)" : ""));
   if (!(in.rpm > 0)) throw std::invalid_argument("rpm = " + num(in.rpm) + " must be > 0");
   if (in.geometry != "exact" && in.geometry != "clump")
     throw std::invalid_argument("geometry = '" + in.geometry + "' must be exact or clump");

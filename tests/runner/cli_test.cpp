@@ -109,6 +109,13 @@ TEST(Cli, WheelRejectsBadInputNamingIt) {
   r = run("wheel --fidelity fine", true);
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("unknown fidelity 'fine'"), std::string::npos) << r.out;
+  // Without gravity no bed settles: refused at once with the reason, not after a settling budget.
+  r = run("wheel --gravity 0 --load-gravity 1.63", true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("gravity = 0 m/s^2 must be > 0: the soil is settled"), std::string::npos) << r.out;
+  r = run("wheel --gravity 1.63 --bed-gravity 0", true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("a bed settles under its own weight"), std::string::npos) << r.out;
 }
 
 }  // namespace
