@@ -287,7 +287,7 @@ class Slot {
           show(std::string("bed ") + phase, x, 0);
         }));
         if (!b->stats.settled)
-          throw std::runtime_error("the bed did not settle in " + std::to_string(b->stats.settle_steps) + " steps");
+          throw std::runtime_error(dem::scenes::not_settled_message(b->stats, spec));
         seconds = std::chrono::duration<double>(clock_type::now() - t0).count();
         Timer t(store_seconds_);
         store_.put_bed(key, dem::scenes::bed_canonical(spec), b->save(), b->stats.elements, seconds);

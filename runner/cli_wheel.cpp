@@ -66,7 +66,7 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
   }
   if (!from_cache) {
     bed = dem::scenes::generate_bed(bs, &ex, [&](const char* phase, double x) { progress.update(std::string("bed ") + phase, x); });
-    if (!bed.stats.settled) throw std::runtime_error("the bed did not settle in " + std::to_string(bed.stats.settle_steps) + " steps");
+    if (!bed.stats.settled) throw std::runtime_error(dem::scenes::not_settled_message(bed.stats, bs));
     if (!c.no_bed_cache) {
       // A cache that cannot be written costs the next job a bed, not this one its result.
       try {

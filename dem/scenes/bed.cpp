@@ -134,6 +134,8 @@ std::vector<Seed> draw_grains(const BedSpec& spec, const std::vector<ShapeFigure
 
 // Steps 2-3: stiff frictionless envelope disks grow in the closed bin, without gravity,
 // until they have their full size, and relax to equilibrium. Returns the steps taken.
+constexpr double kPackDtSafety = 0.2;  // the packing's own step, as a fraction of its critical one
+
 std::int64_t pack(const BedSpec& spec, std::vector<Seed>& g, double f0, Executor* ex, const BedProgress& progress, double& height) {
   MaterialDef soft = spec.grain;
   soft.name = "packing";
@@ -154,7 +156,10 @@ std::int64_t pack(const BedSpec& spec, std::vector<Seed>& g, double f0, Executor
   def.xmin = -margin, def.xmax = spec.length + margin, def.ymin = -margin, def.ymax = 2 * spec.depth + margin;
   def.gx = def.gy = 0;
   def.mass_model = spec.mass_model;
-  def.dt_safety = spec.dt_safety;
+  // The packing is geometry, not the soil's physics: it grows and drags the grains per step,
+  // so it runs at the default step whatever dt_safety the soil is given (at a smaller step
+  // the same number of growth steps would grow the grains faster than they can rearrange).
+  def.dt_safety = kPackDtSafety;
   def.check_energy = false;  // growth puts in elastic energy that is not work
   World w(def, mats);
   w.set_executor(ex);
@@ -326,7 +331,21 @@ std::string bed_canonical(const BedSpec& s) {
     o << ";charge=" << s.charge.scale << ':' << s.charge.field << ':' << s.charge.subsolar_angle_deg << ':' << s.charge.photon_ev
       << ':' << s.charge.work_function_ev << ':' << s.charge.coulomb << ':' << s.charge.debye_length << ':' << s.charge.cutoff;
   o << ";dt_safety=" << s.dt_safety << ";seed=" << s.seed;
+  // Beds whose packing step differed from their dt_safety before the packing got its own
+  // step are new beds: their key changes; beds at the default step are the same to the bit.
+  if (s.dt_safety != kPackDtSafety) o << ";pack_dt_safety=" << kPackDtSafety;
   return o.str();
+}
+
+std::string not_settled_message(const BedStats& st, const BedSpec& spec) {
+  std::string m = "the bed did not settle in " + std::to_string(st.settle_steps) + " steps: kinetic ratio " + num(st.kinetic_ratio) +
+                  " (limit " + num(spec.settle.kinetic_ratio) + "), unbalanced-force ratio " + num(st.unbalanced_ratio) + " (limit " +
+                  num(spec.settle.unbalanced_ratio) + ")";
+  if (spec.dt_safety > 0.5)
+    m += "; dt_safety = " + num(spec.dt_safety) + " is close to the critical step, where the grains keep rattling (0.2 is the default)";
+  else
+    m += "; raise max_settle_steps, or the ratios";
+  return m;
 }
 
 std::string bed_key(const BedSpec& spec) {

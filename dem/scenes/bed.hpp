@@ -83,6 +83,10 @@ struct BedStats {
   double charge_ratio_mean = 0;  // ... mean over the grains, -
 };
 
+// Why a bed did not settle, with its figures and what to change ("the bed did not settle in N
+// steps: kinetic ratio ... (limit ...), ...").
+std::string not_settled_message(const BedStats& stats, const BedSpec& spec);
+
 struct Bed {
   std::string key;
   BedStats stats;

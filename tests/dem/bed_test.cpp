@@ -190,6 +190,22 @@ TEST(Bed, ClumpBedIsReproducibleToTheBit) {
   EXPECT_THROW(Bed::load(bytes), std::runtime_error);
 }
 
+// The packing is geometry: it runs at its own step whatever step the soil is given, so a
+// small dt_safety packs as the default does (it used to grow the grains four times faster in
+// time at 0.05, and the bed jammed) and then settles at its own step.
+TEST(Bed, PackingDoesNotDependOnTheSoilsStep) {
+  BedSpec a = small_bed(ShapeModel::disk), b = a;
+  b.dt_safety = 0.05;
+  runner::TbbExecutor ex(2);
+  const Bed fine = generate_bed(b, &ex);
+  const Bed normal = generate_bed(a, &ex);
+  EXPECT_TRUE(fine.stats.settled) << fine.stats.kinetic_ratio << " " << fine.stats.unbalanced_ratio;
+  EXPECT_EQ(fine.stats.pack_steps, normal.stats.pack_steps);
+  EXPECT_NEAR(fine.stats.dt, 0.25 * normal.stats.dt, 1e-12 * normal.stats.dt);  // the soil's own step
+  EXPECT_NE(bed_key(a), bed_key(b));
+  EXPECT_EQ(bed_canonical(a).find("pack_dt_safety"), std::string::npos);  // default beds keep their key
+}
+
 // Grading with depth: fine at the surface, coarse at the bottom, and still the GSD by mass
 // once each size is divided by its multiplier.
 TEST(Bed, GradingMakesTheBottomCoarser) {
