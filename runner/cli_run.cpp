@@ -194,7 +194,7 @@ class Slot {
     std::vector<std::int64_t> skip;
     std::optional<db::Claim> c;
     std::string key;
-    for (int tries = 0; tries < 16; ++tries) {
+    for (int tries = 0; tries < 64; ++tries) {
       c = store_.claim(sh_.worker, sh_.opt->study, sh_.opt->stale_s, sh_.opt->max_attempts, skip);
       if (!c || c->has_checkpoint) break;
       key = job_bed_key(*c);

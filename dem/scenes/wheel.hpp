@@ -102,7 +102,7 @@ struct WheelResult {
   double slip = 0;                  // actual slip over the window
   double rim_speed = 0, forward_speed = 0;  // m/s
   double charge_ratio_max = 0, charge_ratio_mean = 0;
-  // The drive's energy budget, whole wheel (x B), from its first step to its last: the work of
+  // The drive's energy budget, whole wheel (x B), from the end of its first step to its last: the work of
   // the prescribed motion, what the dashpots and sliding dissipated, and how far the change of
   // mechanical energy plus the dissipation misses that work, relative to the work.
   double drive_work = 0, drive_dissipated = 0, drive_energy_balance = 0;  // J, J, -

@@ -131,6 +131,17 @@ TEST(Wheel, DrawbarPullGrowsWithSlip) {
     EXPECT_LT(std::fabs(r->drive_energy_balance), 0.02) << "work " << r->drive_work << " J, dissipated " << r->drive_dissipated << " J";
   }
   EXPECT_GT(high.drive_work, low.drive_work);  // more slip, more work for the same travel
+  // The work is that of the drive: torque times spin less drawbar pull times forward speed,
+  // integrated over the stored series (400 samples of a fluctuating force: to a few per cent).
+  for (const auto& [r, spec] : {std::pair{&low, &lo}, std::pair{&high, &hi}}) {
+    const double omega = r->rim_speed / (0.5 * spec->wheel.diameter), v = r->forward_speed;
+    double w = 0;
+    for (std::size_t k = 1; k < r->series.size(); ++k) {
+      const WheelSample &a = r->series[k - 1], &b = r->series[k];
+      w += 0.5 * ((a.torque + b.torque) * omega - (a.drawbar_pull + b.drawbar_pull) * v) * (b.t - a.t);
+    }
+    EXPECT_NEAR(w, r->drive_work, 0.05 * r->drive_work);  // 0.4 % and 1.1 % when written
+  }
 }
 
 // The same bed, formed at 9.81 m/s^2 as a lab bed would be, tested at Earth gravity and taken
