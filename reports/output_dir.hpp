@@ -2,7 +2,7 @@
 // target first; commit() then moves each entry into place (index.html last) and drops what an
 // earlier report had there. Until commit, and when anything fails (commit included: its moves
 // are undone), the target holds what it held before: no half-written report. Staging folders
-// of killed runs are cleared the next time.
+// of runs that are gone (their lock is free, on whatever host) are cleared the next time.
 #pragma once
 
 #include <string>
@@ -28,15 +28,16 @@ class OutputDir {
   bool has(const std::string& relative) const;
   void add(const std::string& relative);  // a file written through path() by someone else
 
-  // owned: the top-level names a report writes; an earlier report's entry of those names that
-  // this one does not write goes too (no stale pictures of jobs no longer shown).
-  void commit(const std::vector<std::string>& owned = {});
+  // Moves the report into place. What the earlier report wrote (the list it left in
+  // .regolith-report-files) and this one does not goes too; anything else in the folder stays.
+  void commit();
   const std::string& target() const { return target_; }
   const std::string& staging() const { return staging_; }
 
  private:
-  std::string target_, staging_;
+  std::string target_, staging_, tag_;  // tag: host, pid and a random number, unique to this run
   std::vector<std::string> files_;
+  int lock_ = -1;  // held on the staging folder's .lock while this run lives
   bool committed_ = false;
 };
 

@@ -76,6 +76,7 @@ std::string pm(double v, double se) { return num(v) + " ± " + num(se, "%.2g"); 
 
 // A snapshot decoded from its blobs.
 struct Snap {
+  std::size_t index = 0;  // its number among the job's stored snapshots
   double t = 0, wx = 0, wy = 0, wa = 0;
   std::vector<float> x, y, r, vx, vy, cx, cy, cfx, cfy;
   std::vector<std::int32_t> body, ca, cb;
@@ -515,7 +516,7 @@ class Report {
       const int b = data.block(label, line);
       pn.layers.push_back({reports::Layer::Style::line, b, "1:2", label, g.colour, charged ? 1 : 2});
       // The bed's radii, from the first snapshot of the group's shown job.
-      const std::vector<Snap> snaps = snapshots_of(*shown(g));
+      const std::vector<Snap>& snaps = snapshots_of(*shown(g));
       if (!snaps.empty()) {
         const Snap& s = snaps.front();
         const WheelInputs shown_in = inputs_from_params(shown(g)->r.params);
@@ -577,12 +578,16 @@ class Report {
   }
 
   // A job's snapshots, decoded; a damaged one is left out with a warning naming it.
-  std::vector<Snap> snapshots_of(const Job& j) {
-    std::vector<Snap> out;
+  // Read once per job (the charge section and the pictures both use them).
+  const std::vector<Snap>& snapshots_of(const Job& j) {
+    const auto cached = snaps_.find(j.r.job);
+    if (cached != snaps_.end()) return cached->second;
+    std::vector<Snap>& out = snaps_[j.r.job];
     const auto rows = store_.snapshots(j.r.job);
     for (std::size_t k = 0; k < rows.size(); ++k) {
       try {
         out.push_back(decode(rows[k]));
+        out.back().index = k;
       } catch (const std::exception& e) {
         warnings_.push_back("job " + std::to_string(j.r.job) + ", snapshot " + std::to_string(k) + " is damaged (" + e.what() + "): left out");
       }
@@ -594,7 +599,7 @@ class Report {
     bool heading = false;
     for (const Group& g : groups_) {
       const Job* j = shown(g);
-      std::vector<Snap> snaps = snapshots_of(*j);
+      const std::vector<Snap>& snaps = snapshots_of(*j);
       if (snaps.empty()) continue;
       if (!heading) {
         page_.heading("The soil under the wheel");
@@ -714,10 +719,9 @@ class Report {
       picture(net, stem + "_forces", "Contact-force network under the wheel, " + tag + " (Li et al. 2010, Figs. 11, 12)");
 
       // Every snapshot of the job for ParaView.
-      for (std::size_t k = 0; k < snaps.size(); ++k) {
-        const Snap& s = snaps[k];
+      for (const Snap& s : snaps) {
         reports::VtpPoints pts{s.x, s.y, s.r, s.vx, s.vy, std::vector<int>(s.body.begin(), s.body.end())};
-        out_.write("snapshots/" + stem + "_" + std::to_string(k) + "_grains.vtp", reports::vtp_points(pts));
+        out_.write("snapshots/" + stem + "_" + std::to_string(s.index) + "_grains.vtp", reports::vtp_points(pts));
         reports::VtpLines lines;
         for (std::size_t c = 0; c < s.cx.size(); ++c) {
           const auto a = s.ca.empty() ? std::size_t{0} : static_cast<std::size_t>(s.ca[c]);
@@ -727,7 +731,7 @@ class Report {
           lines.ends.push_back({x1, y1, x2, y2});
           lines.force.push_back({s.cfx[c], s.cfy[c]});
         }
-        out_.write("snapshots/" + stem + "_" + std::to_string(k) + "_forces.vtp", reports::vtp_lines(lines));
+        out_.write("snapshots/" + stem + "_" + std::to_string(s.index) + "_forces.vtp", reports::vtp_lines(lines));
       }
     }
   }
@@ -815,6 +819,7 @@ class Report {
   std::string surrogate_note_;
   std::optional<std::string> gnuplot_;
   std::vector<std::string> warnings_;
+  std::map<std::int64_t, std::vector<Snap>> snaps_;  // decoded snapshots by job
 };
 
 }  // namespace
@@ -827,7 +832,7 @@ std::string write_report(const ReportOptions& o) {
   reports::OutputDir out(o.out);
   Report r(o, store, out);
   const std::string index = r.write();
-  out.commit({"index.html", "jobs.csv", "curves.csv", "fits.csv", "surrogate.csv", "plots", "pictures", "series", "snapshots"});
+  out.commit();
   if (!o.quiet) {
     for (const std::string& w : r.warnings()) std::fprintf(stderr, "regolith report: %s\n", w.c_str());
     std::printf("wrote %zu files to %s\n", out.files().size(), o.out.c_str());

@@ -204,28 +204,33 @@ TEST(OutputDir, CommitReplacesTheOldReportAndAFailureLeavesItWhole) {
     ++entries;
     EXPECT_EQ(e.path().filename().string().find(".report-"), std::string::npos);
   }
-  EXPECT_EQ(entries, 3);
+  EXPECT_EQ(entries, 4);  // index.html, plots, the store, and the report's list of its entries
+  EXPECT_TRUE(fs::exists(dir / ".regolith-report-files"));
   fs::remove_all(dir);
 }
 
 TEST(OutputDir, WhatTheNewReportNoLongerWritesGoesAndKilledRunsLeaveNothing) {
   const fs::path dir = fresh_dir("owned");
-  fs::create_directories(dir / ".report-staging-999999999");  // a run killed long ago (no such process)
-  std::ofstream(dir / ".report-staging-999999999" / "half.png") << "x";
+  fs::create_directories(dir / ".report-staging-gone");  // a run killed long ago: its lock is free
+  std::ofstream(dir / ".report-staging-gone" / ".lock") << "";
+  std::ofstream(dir / ".report-staging-gone" / "half.png") << "x";
+  fs::create_directories(dir / "plots-of-mine");  // not the report's
+  std::ofstream(dir / "plots-of-mine" / "keep.png") << "mine";
   {
     reports::OutputDir o(dir.string());
     o.write("index.html", "one");
     o.write("snapshots/job1_0_grains.vtp", "old");
-    o.commit({"index.html", "snapshots", "pictures"});
+    o.commit();
   }
-  EXPECT_FALSE(fs::exists(dir / ".report-staging-999999999"));
+  EXPECT_FALSE(fs::exists(dir / ".report-staging-gone"));
   {
     reports::OutputDir o(dir.string());
     o.write("index.html", "two");  // this report has no snapshots
-    o.commit({"index.html", "snapshots", "pictures"});
+    o.commit();
   }
   EXPECT_EQ(read((dir / "index.html").string()), "two");
   EXPECT_FALSE(fs::exists(dir / "snapshots"));
+  EXPECT_EQ(read((dir / "plots-of-mine" / "keep.png").string()), "mine");
   fs::remove_all(dir);
 }
 
