@@ -884,12 +884,9 @@ void run_demo(const DemoOptions& o) {
   if (ec) throw std::invalid_argument("--out " + o.out + ": " + ec.message());
   const auto t0 = std::chrono::steady_clock::now();
   {
-    std::vector<db::NewJob> jobs;
-    for (const StudyJob& j : s.jobs) jobs.push_back({j.identity, j.params, j.label, j.cost});
-    db::Store store = db::Store::open(db_path, true);
-    const db::AddReport r = store.add_study(s.name, s.description, s.fidelity, s.text, jobs);
+    const db::AddReport r = add_study_to(s, db_path);
     std::printf("regolith demo: study '%s' (%s fidelity): %zu jobs, %d new, %d already in %s\n", s.name.c_str(), s.fidelity.c_str(),
-                jobs.size(), r.added, r.reused, db_path.c_str());
+                s.jobs.size(), r.added, r.reused, db_path.c_str());
     if (r.spec_changed)
       std::printf("regolith demo: %s held another version of study '%s'; its jobs stay in the study (regolith study remove %s --db %s,\n"
                   "  then run the demo again, to start afresh)\n", db_path.c_str(), s.name.c_str(), s.name.c_str(), db_path.c_str());

@@ -8,6 +8,7 @@
 
 #include "db/store.hpp"
 #include "runner/cli.hpp"
+#include "runner/commands.hpp"
 #include "runner/json.hpp"
 #include "runner/study.hpp"
 
@@ -23,6 +24,17 @@ std::string ago(double t) {
   std::snprintf(b, sizeof b, s < 120 ? "%.0f s ago" : "%.0f min ago", s < 120 ? s : s / 60);
   return b;
 }
+
+}  // namespace
+
+db::AddReport add_study_to(const Study& s, const std::string& db) {
+  std::vector<db::NewJob> jobs;
+  for (const StudyJob& j : s.jobs) jobs.push_back({j.identity, j.params, j.label, j.cost});
+  db::Store store = db::Store::open(db, true);
+  return store.add_study(s.name, s.description, s.fidelity, s.text, jobs);
+}
+
+namespace {
 
 void add_study_commands(CLI::App& app) {
   CLI::App* study = app.add_subcommand("study", "Add, list, show and remove studies (TOML files of sweeps; `study keys` lists every key)");
@@ -42,17 +54,14 @@ void add_study_commands(CLI::App& app) {
   add->add_option("--format", a->format, "table or json")->check(CLI::IsMember({"table", "json"}))->capture_default_str();
   add->callback([a] {
     const Study s = load_study(a->file);
-    std::vector<db::NewJob> jobs;
-    for (const StudyJob& j : s.jobs) jobs.push_back({j.identity, j.params, j.label, j.cost});
-    db::Store store = db::Store::open(a->db, true);
-    const db::AddReport r = store.add_study(s.name, s.description, s.fidelity, s.text, jobs);
+    const db::AddReport r = add_study_to(s, a->db);
     if (a->format == "json") {
       Json j;
-      j.begin_object().field("study", s.name).field("jobs", static_cast<int>(jobs.size())).field("new", r.added).field("reused", r.reused).end_object();
+      j.begin_object().field("study", s.name).field("jobs", static_cast<int>(s.jobs.size())).field("new", r.added).field("reused", r.reused).end_object();
       std::printf("%s\n", j.str().c_str());
     } else {
       std::printf("study '%s'%s: %zu jobs, %d new, %d reused\n", s.name.c_str(), r.study_existed ? " (already in the store)" : "",
-                  jobs.size(), r.added, r.reused);
+                  s.jobs.size(), r.added, r.reused);
       if (r.spec_changed)
         std::printf("  the file differs from the one stored: it replaces it; jobs only the old file had stay in the study\n"
                     "  (regolith study remove %s, then add, to start it afresh)\n", s.name.c_str());

@@ -4,7 +4,14 @@
 
 #include <string>
 
+#include "db/store.hpp"
+#include "runner/study.hpp"
+
 namespace runner {
+
+// Queues a loaded study into the store at db (made when missing): its jobs, reusing those that
+// exist. What `regolith study add` and `regolith demo` both do.
+db::AddReport add_study_to(const Study& s, const std::string& db);
 
 struct RunOptions {
   std::string db = "regolith.db", study;
