@@ -17,7 +17,8 @@
 
 namespace db {
 
-inline constexpr int kSchemaVersion = 5;  // 2: fits, 3: surrogates, 4: snapshot bodies and contact pairs, 5: energy budget
+// 2: fits, 3: surrogates, 4: snapshot bodies and contact pairs, 5: energy budget, 6: knob checks and memory
+inline constexpr int kSchemaVersion = 6;
 
 // The documented schema: every table and column with its meaning (`regolith query --schema`).
 std::string schema_reference();

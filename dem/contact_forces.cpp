@@ -38,6 +38,7 @@ inline void respond(const PairConsts& pc, double sqrt_meff, bool touching, doubl
     acc.damp += dt * ((fn_trial > 0 ? cn * vn * vn : -pc.kn * u * vn) + (t.sliding ? 0.0 : cs * vs * vs));
     if (t.sliding) acc.fric += -fs * vs * dt - (next * next - old * old) * pc.half_inv_ks;
     acc.max_ratio = std::max(acc.max_ratio, ratio);
+    acc.sum_ratio += ratio;
     ++acc.touching;
   } else {
     acc.fric += old * old * pc.half_inv_ks;
@@ -80,7 +81,7 @@ void World::compute_forces(bool update_history) {
   const std::size_t chunks = chunks_dd + chunk_count(n_cap);
   if (partial_.size() < chunks) partial_.resize(chunks);
   std::vector<Partial>& acc = partial_;
-  for (std::size_t k = 0; k < chunks; ++k) acc[k].elastic = acc[k].damp = acc[k].fric = acc[k].max_ratio = 0, acc[k].touching = 0;
+  for (std::size_t k = 0; k < chunks; ++k) acc[k].elastic = acc[k].damp = acc[k].fric = acc[k].max_ratio = acc[k].sum_ratio = 0, acc[k].touching = 0;
 
   // Raw pointers: the loops store doubles, which the compiler must otherwise assume may
   // alias every double member it reads.
@@ -184,7 +185,7 @@ void World::compute_forces(bool update_history) {
     for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
   }
 
-  double elastic = 0, damp = 0, fric = 0, max_ratio = 0;
+  double elastic = 0, damp = 0, fric = 0, max_ratio = 0, sum_ratio = 0;
   std::int64_t touching = 0;
   for (std::size_t k = 0; k < chunks; ++k) {
     const Partial& a = acc[k];
@@ -192,6 +193,7 @@ void World::compute_forces(bool update_history) {
     damp += a.damp;
     fric += a.fric;
     max_ratio = std::max(max_ratio, a.max_ratio);
+    sum_ratio += a.sum_ratio;
     touching += a.touching;
   }
   energy_.elastic = elastic;
@@ -201,6 +203,7 @@ void World::compute_forces(bool update_history) {
   }
   counters_.touching = touching;
   counters_.max_overlap_ratio = max_ratio;
+  counters_.mean_overlap_ratio = touching > 0 ? sum_ratio / static_cast<double>(touching) : 0.0;
   forces_valid_ = true;
 }
 

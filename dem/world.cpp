@@ -332,6 +332,39 @@ void World::scale_bodies(double f) {
   refresh_effective_masses();
 }
 
+void World::scale_inertia(double f, int first_body) {
+  if (!(f > 0) || !finite(f)) bad("inertia scale " + fmt(f) + " must be > 0");
+  check_body(first_body, body_count());
+  const double before = mechanical_energy_now();
+  for (auto b = static_cast<std::size_t>(first_body); b < bx_.size(); ++b) {
+    bm_[b] *= f;
+    bi_[b] *= f;
+    binv_m_[b] = bm_[b] > 0 ? 1.0 / bm_[b] : 0.0;
+    binv_i_[b] = bi_[b] > 0 ? 1.0 / bi_[b] : 0.0;
+  }
+  rebase_energy(before);
+  refresh_effective_masses();
+  prepared_ = false;
+}
+
+std::size_t World::memory_bytes() const {
+  std::size_t n = 0;
+  const auto add = [&n](const auto&... v) { ((n += v.capacity() * sizeof(typename std::decay_t<decltype(v)>::value_type)), ...); };
+  add(bx_, by_, ba_, bvx_, bvy_, bw_, bfx_, bfy_, btq_, bm_, bi_, binv_m_, binv_i_, bex_, bey_, bfix_, belem_, bcap_, servos_);
+  add(ex_x_, ex_y_, ex_r_, ex_lx_, ex_ly_, ex_xref_, ex_yref_, ex_body_, ex_mat_);
+  add(cp_lax_, cp_lay_, cp_lbx_, cp_lby_, cp_ax_, cp_ay_, cp_bx_, cp_by_, cp_refx_, cp_refy_, cp_r_, cp_body_, cp_mat_);
+  add(ct_a_, ct_b_, ct_pair_, ct_sqrt_meff_, ct_spring_, ct_roll_, ct_out_, bref_begin_, bref_);
+  add(old_a_, old_b_, count_, old_spring_, old_roll_, cell_start_, cell_items_, partial_, pair_consts_);
+  return n + sizeof(*this);
+}
+
+void World::set_skin(double skin) {
+  if (!(skin >= 0) || !finite(skin)) bad("skin = " + fmt(skin) + " m must be >= 0");
+  def_.skin = skin;
+  if (skin == 0) skin_ = 0;  // prepare() takes 0.4 x the smallest radius again
+  prepared_ = false;
+}
+
 void World::set_energy_guard(bool on) {
   if (on && !def_.check_energy && balance_started_) {
     // Start the balance afresh: whatever happened while it was off is not counted.

@@ -98,6 +98,7 @@ struct StepCounters {
   std::int64_t rebuilds = 0;
   std::int64_t touching = 0;         // contacts with overlap at the last step
   double max_overlap_ratio = 0;      // at the last step
+  double mean_overlap_ratio = 0;     // mean overlap / smaller radius of the touching contacts, last step
 };
 
 class World {
@@ -133,10 +134,18 @@ class World {
   // Scales every body that has disks and a free axis about its centre by factor (radii,
   // offsets, mass and inertia follow): the radius-expansion step of bed generation.
   void scale_bodies(double factor);
+  // Multiplies the mass and inertia of bodies first_body.. by factor, shapes unchanged
+  // (density scaling: with gravity divided by the same factor, weights and every force stay
+  // as they were while the critical step grows by sqrt(factor)). The step is chosen again.
+  void scale_inertia(double factor, int first_body);
+  // Verlet skin from the next step on, m (0 = 0.4 x the smallest disk radius, kept if set).
+  void set_skin(double skin);
   // Turns the energy-growth guard off (e.g. while radii grow, which puts in elastic energy
   // that is not work) and on again; switching it on restarts the energy balance.
   void set_energy_guard(bool on);
 
+  // Bytes the world's arrays hold (capacity, not size): its memory for a cost table.
+  std::size_t memory_bytes() const;
   // Time step: critical step from every free body's mass, inertia and stiffest contact.
   double critical_dt() const;
   double dt() const;
@@ -276,7 +285,7 @@ class World {
 
   // Per-chunk partial sums (fixed chunking keeps them thread-count independent).
   struct Partial {
-    double elastic = 0, damp = 0, fric = 0, max_ratio = 0, ke_t = 0, ke_r = 0, pe = 0, work = 0;
+    double elastic = 0, damp = 0, fric = 0, max_ratio = 0, sum_ratio = 0, ke_t = 0, ke_r = 0, pe = 0, work = 0;
     std::int64_t touching = 0;
     double max_disp2 = 0;
     int bad = -1;

@@ -47,8 +47,8 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
 
   const bool quiet = c.format == "json";
   if (!quiet)
-    std::fprintf(stderr, "bed: %.3f m long (the wheel's outer diameter %.3f m on each side of %.3f m of travel), %.3f m deep\n",
-                 bs.length, 2 * t.wheel.outer_radius(), t.travel, bs.depth);
+    std::fprintf(stderr, "bed: %.3f m long (the test needs %.3f m: the wheel's outer diameter %.3f m on each side of %.3f m of travel), %.3f m deep\n",
+                 bs.length, dem::scenes::required_bed_length(t), 2 * t.wheel.outer_radius(), t.travel, bs.depth);
   TbbExecutor ex(c.threads > 0 ? c.threads : default_threads());
   Progress progress(!quiet);
   const std::string key = dem::scenes::bed_key(bs);
@@ -139,6 +139,9 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
       .field("drive_work_J", r.drive_work)
       .field("drive_dissipated_J", r.drive_dissipated)
       .field("drive_energy_balance", r.drive_energy_balance)
+      .field("inertial_number", r.inertial_number)
+      .field("overlap_mean_ratio", r.overlap_mean)
+      .field("overlap_max_ratio", r.overlap_max)
       .field("bed_key", bed.key)
       .field("bed_from_cache", from_cache)
       .field("bed_length_m", bs.length)
@@ -176,6 +179,10 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
     std::printf("  electrostatic / gravitational force: max %.3g, mean %.3g\n", r.charge_ratio_max, r.charge_ratio_mean);
   std::printf("  energy over the drive: work in %.4g J, dissipated %.4g J, books close to %.2g of the work\n", r.drive_work,
               r.drive_dissipated, r.drive_energy_balance);
+  std::printf("  inertial number %.2g (%s: quasi-static below %.0e); overlap mean %.2g, max %.2g of the radius (%s %.0e)\n",
+              r.inertial_number, r.inertial_number < dem::scenes::kQuasiStaticInertial ? "quasi-static" : "not quasi-static",
+              dem::scenes::kQuasiStaticInertial, r.overlap_mean, r.overlap_max,
+              r.overlap_mean < dem::scenes::kOverlapLimit ? "stiff enough, limit" : "too soft, limit", dem::scenes::kOverlapLimit);
   std::printf("  cost %.1f s (bed %.1f s), dt %.3e s, %lld + %lld + %lld steps\n", seconds, bed_seconds, r.dt,
               static_cast<long long>(r.lower_steps), static_cast<long long>(r.sink_steps), static_cast<long long>(r.drive_steps));
 }
@@ -205,6 +212,15 @@ void add_wheel_command(CLI::App& app) {
   cmd->add_option("--speed-scale", c->in.speed_scale, "wheel speed multiplier (0 = the preset's)");
   cmd->add_option("--stiffness-scale", c->in.stiffness_scale, "contact stiffness multiplier (0 = the preset's)");
   cmd->add_option("--travel", c->in.travel, "rim travel of the drive phase, m (0 = the preset's)");
+  cmd->add_option("--bed-length", c->in.bed_length,
+                  "bin length, m (0 = what the test needs: travel plus the wheel's outer diameter before and\n"
+                  "after; default: the preset's)");
+  cmd->add_option("--density-scale", c->in.density_scale,
+                  "grain and wheel inertia x this with gravity / this: forces unchanged, the step sqrt(this) longer;\n"
+                  "valid while the flow stays quasi-static (the inertial number is printed)")
+      ->capture_default_str();
+  cmd->add_option("--skin", c->in.skin, "Verlet skin of the contact search, m (0 = 0.4 x the smallest disk radius)")
+      ->capture_default_str();
   cmd->add_option("--window", c->in.test.window, "average over this last fraction of the drive")->capture_default_str();
   cmd->add_option("--lower-speed", c->in.test.lower_speed,
                   "speed the wheel is lowered at before the soil carries half its load, m/s (slows down near it)")

@@ -14,6 +14,7 @@ struct Fidelity {
   double speed_scale;      // wheel omega x this (inertial effects grow with it)
   double depth;            // bed depth before settling, m
   double travel;           // rim travel of the drive phase, m
+  double bed_length;       // bin length, m; 0 = what the test needs (travel + an outer diameter each side)
   std::string description;
 };
 

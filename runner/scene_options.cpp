@@ -51,7 +51,8 @@ std::string shapes_help() {
 
 void add_bed_options(CLI::App* cmd, BedOptions& o, bool with_geometry) {
   if (with_geometry) cmd->add_option("--length", o.length, "bin length, m")->capture_default_str();
-  cmd->add_option("--depth", o.depth, "height the packed grains fill before settling, m (PAPER.md: 0.2)")->capture_default_str();
+  auto* depth = cmd->add_option("--depth,--bed-depth", o.depth, "height the packed grains fill before settling, m (PAPER.md: 0.2)");
+  if (with_geometry) depth->capture_default_str();  // the wheel test: the preset's unless given
   cmd->add_option("--gsd", o.gsd,
                   "grain-size distribution: li2010-scaled (PAPER.md's 0.5-2.0 mm range with the curve 0.5 mm 0 %,\n"
                   "0.75 mm 20 %, 1.0 mm 45 %, 1.4 mm 75 %, 2.0 mm 100 % passing by mass -- an assumption, the\n"
@@ -63,13 +64,14 @@ void add_bed_options(CLI::App* cmd, BedOptions& o, bool with_geometry) {
   cmd->add_option("--shape-template", o.templates,
                   "a user-defined template 'centre;angle/distance/radius;...' (centre-disk radius and angular\n"
                   "disks as fractions of the envelope radius, angles in degrees); repeatable, replaces --shapes");
-  cmd->add_option("--shape-model", o.shape_model, "clump (templates) or disk (one disk per grain; see --rolling-friction)")
+  cmd->add_option("--shape-model,--shape", o.shape_model, "clump (templates) or disk (one disk per grain; see --rolling-friction)")
       ->check(CLI::IsMember({"clump", "disk"}))
       ->capture_default_str();
   cmd->add_option("--rolling-friction", o.rolling_friction,
                   "rolling resistance mu_r of the elastic-plastic spring model (for --shape-model disk), -")
       ->capture_default_str();
-  cmd->add_option("--size-scale", o.size_scale, "multiplies every grain diameter (fewer, coarser grains), -")->capture_default_str();
+  auto* size = cmd->add_option("--size-scale", o.size_scale, "multiplies every grain diameter (fewer, coarser grains), -");
+  if (with_geometry) size->capture_default_str();
   cmd->add_option("--grading-surface", o.grading_surface, "size multiplier at the surface (linear to the bottom), -")
       ->capture_default_str();
   cmd->add_option("--grading-bottom", o.grading_bottom, "size multiplier at the bottom of the bin, -")->capture_default_str();

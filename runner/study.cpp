@@ -79,6 +79,11 @@ ParamDef preset(ParamDef d) {
   return d;
 }
 
+ParamDef neutral_at(ParamDef d, ParamValue v) {
+  d.neutral = std::move(v);
+  return d;
+}
+
 std::vector<ParamDef> make_defs() {
   using W = WheelInputs;
   std::vector<ParamDef> d;
@@ -99,6 +104,11 @@ std::vector<ParamDef> make_defs() {
                             [](W& w) -> double& { return w.size_scale; })));
   d.push_back(preset(number("terrain", "depth", "m", 0, true, 2, false, "height the packed grains fill before settling",
                             [](W& w) -> double& { return w.depth; })));
+  d.push_back(neutral_at(
+      preset(number("terrain", "bed_length", "m", 0, false, 100, false,
+                    "bin length; 0 = what the test needs (its travel plus the wheel's outer diameter before and after)",
+                    [](W& w) -> double& { return w.bed_length; })),
+      0.0));
   d.push_back(number("terrain", "grading_surface", "-", 0, true, 10, false, "size multiplier at the surface",
                      [](W& w) -> double& { return w.bed.grading_surface; }));
   d.push_back(number("terrain", "grading_bottom", "-", 0, true, 10, false, "size multiplier at the bottom of the bin",
@@ -181,6 +191,15 @@ std::vector<ParamDef> make_defs() {
   d.push_back(number("run", "dt_safety", "-", 0, true, 1, false,
                      "time step as a fraction of the critical one (above 1 the step would exceed it)",
                      [](W& w) -> double& { return w.bed.dt_safety; }));
+  d.push_back(neutral_at(number("run", "density_scale", "-", 1, false, 1e8, false,
+                                "grain and wheel inertia x this, gravity / this: forces stay, the step grows as its root "
+                                "(quasi-static flow only: see inertial_number)",
+                                [](W& w) -> double& { return w.density_scale; }),
+                         1.0));
+  d.push_back(neutral_at(number("run", "skin", "m", 0, false, 1, false,
+                                "Verlet skin of the contact search; 0 = 0.4 x the smallest disk radius",
+                                [](W& w) -> double& { return w.skin; }),
+                         0.0));
   d.push_back(integer("run", "series_points", 2, 1e6, "length of the stored time series",
                       [](W& w) -> int& { return w.test.series_points; }));
   d.push_back(list("run", "snapshots", Kind::numbers, "particle snapshots at these fractions of the drive (0-1)",
@@ -401,11 +420,14 @@ std::string canonical_params(const WheelInputs& resolved) {
   for (const ParamDef& d : param_defs()) sorted.push_back(&d);
   std::sort(sorted.begin(), sorted.end(), [](const ParamDef* a, const ParamDef* b) { return a->key < b->key; });
   std::string out = "{";
+  bool first = true;
   for (std::size_t k = 0; k < sorted.size(); ++k) {
     const ParamValue v = sorted[k]->get(resolved);
+    if (sorted[k]->neutral && *sorted[k]->neutral == v) continue;
     Json j;
     j.value(std::string_view(sorted[k]->key));
-    out += (k ? "," : "") + j.str() + ":";
+    out += (first ? "" : ",") + j.str() + ":";
+    first = false;
     if (const auto* s = std::get_if<std::string>(&v)) {
       Json q;
       q.value(std::string_view(*s));
@@ -439,6 +461,8 @@ WheelInputs inputs_from_params(const std::string& canonical) {
   // The canonical form is a flat JSON object of numbers, strings, booleans and lists of them;
   // this reads exactly that subset.
   WheelInputs in;
+  for (const ParamDef& d : param_defs())  // a key left out of the identity holds its neutral value
+    if (d.neutral) d.set(in, *d.neutral);
   std::size_t at = 0;
   const auto fail = [&](const std::string& why) -> void {
     throw std::invalid_argument("job parameters are damaged at byte " + std::to_string(at) + ": " + why);
@@ -532,7 +556,8 @@ WheelInputs inputs_from_params(const std::string& canonical) {
       }
     }
   }
-  if (seen.size() != param_defs().size()) fail("some keys are missing");
+  for (const ParamDef& d : param_defs())
+    if (!d.neutral && !seen.count(d.key)) fail("the key " + d.key + " is missing");
   return in;
 }
 
@@ -711,7 +736,7 @@ Study parse_study(const std::string& text, const std::string& source) {
       // Elements ~ bed area / grain area, steps ~ (sinkage time + drive time) / dt.
       const double s = in.size_scale, cells = setup.bed.length * in.depth / (s * s * 1e-6);
       const double drive_time = in.travel / (in.rpm * 2 * M_PI / 60 * in.speed_scale * 0.5 * in.test.wheel.diameter);
-      job.cost = cells * (0.3 + drive_time) * std::sqrt(in.stiffness_scale) / (s * in.bed.dt_safety);
+      job.cost = cells * (0.3 + drive_time) * std::sqrt(in.stiffness_scale / in.density_scale) / (s * in.bed.dt_safety);
       if (identities.insert(job.identity).second) st.jobs.push_back(std::move(job));
     } catch (const std::invalid_argument& e) {
       throw StudyError(source + ": job " + std::to_string(n + 1) + (label.empty() ? "" : " (" + label + ")") +

@@ -7,6 +7,7 @@
 #include <functional>
 #include <map>
 #include <stdexcept>
+#include <optional>
 #include <string>
 #include <variant>
 #include <vector>
@@ -26,6 +27,9 @@ struct ParamDef {
   bool lo_open = false, hi_open = false;  // ... with open or closed ends
   std::vector<std::string> choices;       // text: the allowed words (empty: free text)
   bool preset = false;                    // left out: the fidelity preset's value
+  // Keys added after job identities were first published leave the identity alone at this
+  // value: the canonical parameters omit them, so earlier jobs keep their identity.
+  std::optional<ParamValue> neutral;
   std::function<void(WheelInputs&, const ParamValue&)> set;
   std::function<ParamValue(const WheelInputs&)> get;
   bool sweepable() const { return kind != Kind::numbers && kind != Kind::texts; }

@@ -15,6 +15,7 @@ void apply_fidelity(WheelInputs& in) {
   if (!(in.travel > 0)) in.travel = f.travel;
   if (!(in.depth > 0)) in.depth = f.depth;
   if (!(in.size_scale > 0)) in.size_scale = f.size_scale;
+  if (in.bed_length < 0) in.bed_length = f.bed_length;
   if (in.bed_gravity < 0) in.bed_gravity = in.gravity;
   if (in.load_gravity < 0) in.load_gravity = in.gravity;
   if (in.wheel_friction < 0) in.wheel_friction = in.bed.friction;
@@ -44,6 +45,8 @@ WheelSetup resolve(WheelInputs in) {
   t = in.test;
   t.speed_scale = in.speed_scale;
   t.travel = in.travel;
+  t.density_scale = in.density_scale;
+  t.skin = in.skin;
   t.omega = in.rpm * 2 * M_PI / 60;
   t.gravity = in.gravity;
   t.load_gravity = in.load_gravity;
@@ -56,7 +59,12 @@ WheelSetup resolve(WheelInputs in) {
   b.size_scale = in.size_scale;
   b.kn *= in.stiffness_scale;
   b.ks *= in.stiffness_scale;
-  b.length = dem::scenes::required_bed_length(t);
+  const double needed = dem::scenes::required_bed_length(t);
+  if (in.bed_length > 0 && in.bed_length < needed * (1 - 1e-9))
+    throw std::invalid_argument("bed_length = " + num(in.bed_length) + " m is shorter than the test needs: " + num(needed) +
+                                " m (the wheel's outer diameter before and after " + num(t.travel) +
+                                " m of travel); allowed: 0 (that length) or at least it");
+  b.length = in.bed_length > 0 ? in.bed_length : needed;
   s.bed = bed_spec(b, in.bed_gravity);
   s.bed.headroom = 2 * t.wheel.outer_radius() + t.gap + 0.02;
   s.bed.charge.scale = in.charge_scale;

@@ -108,6 +108,9 @@ void validate(const WheelTestSpec& s) {
        "slip = " + num(s.slip) + " must be within 0-1 (driving), or -1-0 (braking: pushed faster than it turns)");
   need(pos(s.omega), "omega = " + num(s.omega) + " rad/s must be > 0");
   need(pos(s.speed_scale), "speed_scale = " + num(s.speed_scale) + " must be > 0");
+  need(std::isfinite(s.density_scale) && s.density_scale >= 1,
+       "density_scale = " + num(s.density_scale) + " must be >= 1 (1 = the real density)");
+  need(std::isfinite(s.skin) && s.skin >= 0, "skin = " + num(s.skin) + " m must be >= 0 (0 = 0.4 x the smallest radius)");
   need(pos(s.travel), "travel = " + num(s.travel) + " m must be > 0");
   need(s.window > 0 && s.window <= 1, "window = " + num(s.window) + " must be within (0, 1]");
   need(pos(s.lower_speed), "lower_speed = " + num(s.lower_speed) + " m/s must be > 0");
@@ -146,6 +149,13 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& b
     if (!r.settled) throw std::runtime_error("wheel: the bed did not settle again at g = " + num(g_soil) + " m/s^2");
     result_.resettle_steps = r.steps;
   }
+  if (spec_.density_scale != 1) {
+    world_.scale_inertia(spec_.density_scale, Bed::kFirstGrain);
+    world_.set_gravity(0, -g_soil / spec_.density_scale);
+  }
+  if (spec_.skin > 0) world_.set_skin(spec_.skin);
+  grain_d50_ = bed_spec.gsd.diameter_at(0.5) * bed_spec.size_scale;
+  grain_density_ = bed_spec.grain.density * spec_.density_scale;
   const double g_load = spec_.load_gravity >= 0 ? spec_.load_gravity : g_soil;
   need(g_load > 0, "the wheel's load gravity is " + num(g_load) + " m/s^2: it must be > 0 (set load_gravity for a soil without gravity)");
   result_.load = w.mass * g_load;
@@ -165,7 +175,7 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& b
   const int mat = world_.add_material(w.material);
   // Lowest point at placement (angle 0): the rim bottom, or the lowest lug tip.
   const double cy = surface_ + spec_.gap - lowest_point(w, 0.0);
-  wheel_ = world_.add_body(make_wheel_body(w, mat, x_start, cy, w.mass / w.width));
+  wheel_ = world_.add_body(make_wheel_body(w, mat, x_start, cy, spec_.density_scale * w.mass / w.width));
   world_.set_velocity(wheel_, 0, -spec_.lower_speed, 0);
   result_.elements = world_.element_count();
   // The grains keep the charge forces the bed settled under (they are part of its bytes);
@@ -179,7 +189,8 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& b
 
 namespace {
 constexpr char kWheelMagic[8] = {'R', 'G', 'L', 'W', 'H', 'E', 'E', 'L'};
-constexpr std::uint32_t kWheelFormat = 3;  // 2: snapshots hold bodies and contact pairs, 3: the drive's energy budget
+// 2: snapshots hold bodies and contact pairs, 3: the drive's energy budget, 4: the knob checks
+constexpr std::uint32_t kWheelFormat = 4;
 }  // namespace
 
 std::vector<std::uint8_t> WheelTest::save() const {
@@ -189,13 +200,16 @@ std::vector<std::uint8_t> WheelTest::save() const {
   w.vec(world_.save());
   w.pod(static_cast<std::uint8_t>(phase_));
   w.pod<std::int32_t>(wheel_);
-  for (double v : {load_per_m_, omega_, rim_radius_, surface_, drive_t0_, block_fy_, block_vy_, e0_work_, e0_dissipated_, e0_residual_}) w.pod(v);
+  for (double v : {load_per_m_, omega_, rim_radius_, surface_, drive_t0_, block_fy_, block_vy_, e0_work_, e0_dissipated_, e0_residual_,
+                   grain_d50_, grain_density_})
+    w.pod(v);
   for (std::int64_t v : {step_in_phase_, drive_steps_, block_n_, block_len_, series_every_}) w.pod(v);
   w.pod<std::uint64_t>(next_snapshot_);
-  for (const auto* v : {&w_dp_, &w_fz_, &w_t_, &w_z_, &w_zl_, &w_tp_, &w_slip_}) w.vec(*v);
+  for (const auto* v : {&w_dp_, &w_fz_, &w_t_, &w_z_, &w_zl_, &w_tp_, &w_slip_, &w_ov_}) w.vec(*v);
   const WheelResult& r = result_;
   for (double v : {r.load, r.static_sinkage, r.static_lug_sinkage, r.static_vertical, r.surface_y, r.rim_speed, r.forward_speed,
-                   r.charge_ratio_max, r.charge_ratio_mean, r.gravity, r.dt, r.drive_work, r.drive_dissipated, r.drive_energy_balance})
+                   r.charge_ratio_max, r.charge_ratio_mean, r.gravity, r.dt, r.drive_work, r.drive_dissipated, r.drive_energy_balance,
+                   r.overlap_max})
     w.pod(v);
   for (std::int64_t v : {r.resettle_steps, r.lower_steps, r.sink_steps, r.drive_steps}) w.pod(v);
   w.pod<std::int32_t>(r.elements);
@@ -234,15 +248,16 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const BedSpec& bed_spec, std::sp
   phase_ = static_cast<WheelPhase>(phase);
   wheel_ = r.pod<std::int32_t>();
   if (wheel_ < Bed::kFirstGrain || wheel_ != world_.body_count() - 1) ByteReader::fail("wheel body " + std::to_string(wheel_));
-  for (double* v : {&load_per_m_, &omega_, &rim_radius_, &surface_, &drive_t0_, &block_fy_, &block_vy_, &e0_work_, &e0_dissipated_, &e0_residual_})
+  for (double* v : {&load_per_m_, &omega_, &rim_radius_, &surface_, &drive_t0_, &block_fy_, &block_vy_, &e0_work_, &e0_dissipated_, &e0_residual_,
+                    &grain_d50_, &grain_density_})
     *v = r.pod<double>();
   for (std::int64_t* v : {&step_in_phase_, &drive_steps_, &block_n_, &block_len_, &series_every_}) *v = r.pod<std::int64_t>();
   next_snapshot_ = r.pod<std::uint64_t>();
-  for (auto* v : {&w_dp_, &w_fz_, &w_t_, &w_z_, &w_zl_, &w_tp_, &w_slip_}) r.vec(*v);
+  for (auto* v : {&w_dp_, &w_fz_, &w_t_, &w_z_, &w_zl_, &w_tp_, &w_slip_, &w_ov_}) r.vec(*v);
   WheelResult& res = result_;
   for (double* v : {&res.load, &res.static_sinkage, &res.static_lug_sinkage, &res.static_vertical, &res.surface_y, &res.rim_speed,
                     &res.forward_speed, &res.charge_ratio_max, &res.charge_ratio_mean, &res.gravity, &res.dt, &res.drive_work,
-                    &res.drive_dissipated, &res.drive_energy_balance})
+                    &res.drive_dissipated, &res.drive_energy_balance, &res.overlap_max})
     *v = r.pod<double>();
   for (std::int64_t* v : {&res.resettle_steps, &res.lower_steps, &res.sink_steps, &res.drive_steps}) *v = r.pod<std::int64_t>();
   res.elements = r.pod<std::int32_t>();
@@ -359,6 +374,23 @@ void WheelTest::finish() {
   result_.dp_over_w = result_.drawbar_pull.mean / result_.load;
   result_.t_over_wr = result_.torque.mean / (result_.load * rim_radius_);
   result_.drive_steps = drive_steps_;
+  result_.memory_bytes = static_cast<std::int64_t>(world_.memory_bytes());
+  double ov = 0;
+  for (double v : w_ov_) ov += v;
+  result_.overlap_mean = w_ov_.empty() ? 0.0 : ov / static_cast<double>(w_ov_.size());
+  {
+    // Inertial number over the window: the lugs shear a layer about their height thick (a
+    // smooth rim, one about its radius); the pressure is the load on the chord of the outer
+    // circle at the lug tips' mean sinkage.
+    const WheelDef& w = spec_.wheel;
+    const double r_out = w.outer_radius();
+    const double layer = w.lugs > 0 ? w.lug_height : rim_radius_;
+    const double z = std::clamp(result_.lug_sinkage.mean, 1e-3 * r_out, r_out);
+    const double chord = 2 * std::sqrt(std::max(0.0, r_out * r_out - (r_out - z) * (r_out - z)));
+    const double p = result_.load / (w.width * chord);
+    const double rate = result_.rim_speed / layer;
+    result_.inertial_number = p > 0 ? rate * grain_d50_ * std::sqrt(grain_density_ / p) : 0.0;
+  }
   phase_ = WheelPhase::done;
 }
 
@@ -374,6 +406,7 @@ bool WheelTest::advance(std::int64_t max_steps) {
     const Status st = world_.step();
     if (!st.ok()) throw std::runtime_error(std::string("wheel test stopped in the ") + to_string(phase_) + " phase: " + st.message);
     ++step_in_phase_;
+    if (phase_ == WheelPhase::drive) result_.overlap_max = std::max(result_.overlap_max, world_.counters().max_overlap_ratio);
     const double fy = world_.body_fy()[b];
     switch (phase_) {
       case WheelPhase::lower:
@@ -449,6 +482,7 @@ bool WheelTest::advance(std::int64_t max_steps) {
             w_z_.push_back(s.sinkage);
             w_zl_.push_back(s.lug_sinkage);
             w_slip_.push_back(s.slip);
+            w_ov_.push_back(world_.counters().mean_overlap_ratio);
           }
         }
         if (step_in_phase_ >= drive_steps_) {

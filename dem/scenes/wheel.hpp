@@ -55,6 +55,11 @@ struct WheelTestSpec {
   double speed_tolerance = 2e-3;  // ... and mean |vertical speed| below this, m/s
   double check_time = 0.01;       // s: the static criteria hold over blocks this long
   double max_sink_time = 2.0;     // s: give up the sinkage phase after this
+  // Density (inertia) scaling of grains and wheel for the whole test, with the soil's gravity
+  // divided by it: weights and forces stay, the step grows by sqrt(density_scale). Valid
+  // while the flow stays quasi-static: WheelResult::inertial_number says how far from it.
+  double density_scale = 1.0;
+  double skin = 0.0;              // Verlet skin of the test, m (0 = the bed's: 0.4 x the smallest radius)
   int series_points = 400;        // downsampled time series length
   std::vector<double> snapshots{0.0, 0.5, 1.0};  // fractions of the drive phase
 };
@@ -106,6 +111,13 @@ struct WheelResult {
   // the prescribed motion, what the dashpots and sliding dissipated, and how far the change of
   // mechanical energy plus the dissipation misses that work, relative to the work.
   double drive_work = 0, drive_dissipated = 0, drive_energy_balance = 0;  // J, J, -
+  // Checks of the speed knobs over the window: the inertial number I = gamma_dot d sqrt(rho / p)
+  // (gamma_dot = rim speed / lug height, or / rim radius for a smooth wheel; d the median
+  // diameter; rho the scaled density; p the load over B times the contact chord at the lug
+  // tips' sinkage), quasi-static below kQuasiStaticInertial; the contacts' mean and largest
+  // overlap over the smaller radius, stiff enough below kOverlapLimit.
+  double inertial_number = 0, overlap_mean = 0, overlap_max = 0;  // -, -, -
+  std::int64_t memory_bytes = 0;    // the world's arrays at the end of the test
   std::int64_t resettle_steps = 0, lower_steps = 0, sink_steps = 0, drive_steps = 0;
   double gravity = 0;               // of the soil during the test, m/s^2
   double dt = 0;
@@ -113,6 +125,11 @@ struct WheelResult {
   std::vector<WheelSample> series;
   std::vector<WheelSnapshot> snapshots;
 };
+
+// Limits of the speed-knob checks (GDR MiDi 2004: quasi-static flow below I = 1e-3; a mean
+// overlap of 1 % of the radius is the usual rigid-grain limit).
+constexpr double kQuasiStaticInertial = 1e-3;
+constexpr double kOverlapLimit = 0.01;
 
 enum class WheelPhase : std::uint8_t { lower, sink, drive, done };
 const char* to_string(WheelPhase p);
@@ -160,7 +177,8 @@ class WheelTest {
   double block_fy_ = 0, block_vy_ = 0;
   std::int64_t block_n_ = 0, block_len_ = 1;
   // Drive-phase samples inside the window, every step.
-  std::vector<double> w_dp_, w_fz_, w_t_, w_z_, w_zl_, w_tp_, w_slip_;
+  std::vector<double> w_dp_, w_fz_, w_t_, w_z_, w_zl_, w_tp_, w_slip_, w_ov_;
+  double grain_d50_ = 0, grain_density_ = 0;  // m, kg/m^3 (scaled) for the inertial number
   std::size_t next_snapshot_ = 0;
   std::int64_t series_every_ = 1;
   double e0_work_ = 0, e0_dissipated_ = 0, e0_residual_ = 0;  // the world's energy books after the drive's first step

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "db/sqlite.hpp"
+#include "db/store.hpp"
 #include "tests/runner/process.hpp"
 
 namespace {
@@ -367,6 +368,8 @@ TEST(Store, OlderSchemaIsMigratedForward) {
     c.exec("DROP TABLE fits; DROP TABLE surrogate_curves; DROP TABLE surrogates; ALTER TABLE snapshots DROP COLUMN element_body; "
            "ALTER TABLE snapshots DROP COLUMN contact_pairs; ALTER TABLE results DROP COLUMN drive_work_J; "
            "ALTER TABLE results DROP COLUMN drive_dissipated_J; ALTER TABLE results DROP COLUMN drive_energy_balance; "
+           "ALTER TABLE results DROP COLUMN inertial_number; ALTER TABLE results DROP COLUMN overlap_mean_ratio; "
+           "ALTER TABLE results DROP COLUMN overlap_max_ratio; ALTER TABLE results DROP COLUMN memory_bytes; "
            "DELETE FROM schema_version; INSERT INTO schema_version VALUES (1)");
   }
   auto r = run("query \"SELECT 1\" --db " + db, true);
@@ -375,11 +378,12 @@ TEST(Store, OlderSchemaIsMigratedForward) {
   r = run("status --db " + db);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("pending 6"), std::string::npos) << r.out;
-  EXPECT_EQ(number(query(db, "SELECT version FROM schema_version")), 5);
+  EXPECT_EQ(number(query(db, "SELECT version FROM schema_version")), db::kSchemaVersion);
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM fits")), 0);
   // Schema 4 added columns to a table schema 1 made.
   EXPECT_EQ(number(query(db, "SELECT count(element_body) + count(contact_pairs) FROM snapshots")), 0);
   EXPECT_EQ(number(query(db, "SELECT count(drive_energy_balance) FROM results")), 0);
+  EXPECT_EQ(number(query(db, "SELECT count(inertial_number) + count(memory_bytes) FROM results")), 0);  // schema 6
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM surrogate_curves")), 0);
 }
 

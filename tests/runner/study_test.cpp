@@ -83,6 +83,31 @@ TEST(Study, CanonicalParametersRoundTrip) {
   EXPECT_THROW(inputs_from_params("{\"slip\":0.2}"), std::invalid_argument);
 }
 
+TEST(Study, KeysAddedLaterLeaveEarlierIdentitiesAlone) {
+  // The first job of studies/tiny.toml as identified before bed_length, density_scale and
+  // skin existed: at their neutral values they stay out of the identity.
+  const Study tiny = load_study(REGOLITH_SOURCE_DIR "/studies/tiny.toml");
+  EXPECT_EQ(tiny.jobs[0].identity, "c1c2801b2ff5e8cf340f345cf1fcbe6f");
+  for (const char* k : {"bed_length", "density_scale", "skin"}) EXPECT_EQ(tiny.jobs[0].params.find(k), std::string::npos) << k;
+  const std::string base = "[study]\nname = \"t\"\n[run]\ntravel = 0.01\n";
+  const Study scaled = parse_study(base + "density_scale = 4\nskin = 0.001\n[terrain]\nbed_length = 0.9\n", "s.toml");
+  const std::string& p = scaled.jobs[0].params;
+  EXPECT_NE(p.find("\"density_scale\":4"), std::string::npos) << p;
+  EXPECT_NE(p.find("\"bed_length\":0.9"), std::string::npos) << p;
+  EXPECT_EQ(canonical_params(inputs_from_params(p)), p);
+  EXPECT_NE(scaled.jobs[0].identity, parse_study(base, "s.toml").jobs[0].identity);
+  // The paper preset sets the seed's 1.0 m bin.
+  const Study paper = parse_study("[study]\nname = \"t\"\nfidelity = \"paper\"\n", "s.toml");
+  EXPECT_NE(paper.jobs[0].params.find("\"bed_length\":1,"), std::string::npos) << paper.jobs[0].params;
+  EXPECT_NE(paper.jobs[0].params.find("\"travel\":0.1019"), std::string::npos) << paper.jobs[0].params;
+}
+
+TEST(Study, ABedShorterThanTheTestNeedsIsRefusedWithTheLengthItNeeds) {
+  const std::string e = error_of("[study]\nname = \"t\"\n[terrain]\nbed_length = 0.2\n");
+  EXPECT_NE(e.find("bed_length = 0.2 m is shorter than the test needs: 0.64 m"), std::string::npos) << e;
+  EXPECT_NE(error_of("[study]\nname = \"t\"\n[run]\ndensity_scale = 0.5\n").find("allowed 1 <= density_scale"), std::string::npos);
+}
+
 TEST(Study, BadFilesNameTheKeyTheValueAndWhatIsAllowed) {
   std::string e = error_of("[study]\nname = \"t\"\n[terrain]\ndeph = 0.05\n");
   EXPECT_NE(e.find("s.toml:4"), std::string::npos) << e;
