@@ -12,6 +12,8 @@ add_library(regolith_runner STATIC
   cli_fit.cpp
   analysis.cpp
   cli_report.cpp
+  cli_converge.cpp
+  converge.cpp
   fidelity.cpp
   scene_options.cpp
 )

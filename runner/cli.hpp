@@ -17,5 +17,6 @@ void add_store_commands(CLI::App& app);  // study, status, job, query
 void add_run_command(CLI::App& app);
 void add_fit_commands(CLI::App& app);  // fit, compare, terramech, surrogate
 void add_report_commands(CLI::App& app);  // report, demo
+void add_converge_command(CLI::App& app);
 
 }  // namespace runner

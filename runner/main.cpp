@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   runner::add_run_command(app);
   runner::add_fit_commands(app);
   runner::add_report_commands(app);
+  runner::add_converge_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
