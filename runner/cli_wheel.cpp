@@ -207,7 +207,9 @@ void add_wheel_command(CLI::App& app) {
   cmd->add_option("--load-gravity", c->in.load_gravity,
                   "gravity of the wheel's load W g, m/s^2 (default: --gravity; 1.63 with --gravity 9.81 is the\n"
                   "'reduced-weight' Earth test that granular scaling studies show to be optimistic)");
-  cmd->add_option("--slip", c->in.test.slip, "driving slip i = 1 - v/(omega r), 0-1")->capture_default_str();
+  cmd->add_option("--slip", c->in.test.slip, "slip i = 1 - v/(omega r): 0-1 driving, -1-0 braked (with --braking)")
+      ->capture_default_str();
+  cmd->add_flag("--braking", c->in.braking, "allow a slip below 0: the wheel pushed faster than it turns");
   cmd->add_option("--rpm", c->in.rpm, "wheel speed before --speed-scale, rpm (Table 3: 5)")->capture_default_str();
   cmd->add_option("--speed-scale", c->in.speed_scale, "wheel speed multiplier (0 = the preset's)");
   cmd->add_option("--stiffness-scale", c->in.stiffness_scale, "contact stiffness multiplier (0 = the preset's)");

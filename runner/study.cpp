@@ -125,7 +125,7 @@ std::vector<ParamDef> make_defs() {
                             [](W& w) -> double& { return w.stiffness_scale; })));
   d.push_back(number("terrain", "friction", "-", 0, false, 5, false, "grain friction coefficient (Table 2: 0.18)",
                      [](W& w) -> double& { return w.bed.friction; }));
-  d.push_back(number("terrain", "damping", "-", 0, false, 1, true, "critical-damping ratio (Table 2: 0.7)",
+  d.push_back(number("terrain", "damping", "-", 0, false, 1, false, "critical-damping ratio (Table 2: 0.7; 1 = critical)",
                      [](W& w) -> double& { return w.bed.damping; }));
   d.push_back(number("terrain", "wall_friction", "-", 0, false, 5, false, "friction of the bin walls",
                      [](W& w) -> double& { return w.bed.wall_friction; }));

@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <stdexcept>
 
+#include "dem/electrostatics.hpp"
 #include "dem/text.hpp"
 #include "runner/fidelity.hpp"
 
@@ -74,6 +75,25 @@ WheelSetup resolve(WheelInputs in) {
   s.bed.charge.debye_length = in.debye_length;
   s.bed.charge.cutoff = in.coulomb_cutoff;
   dem::validate(s.bed.charge);
+  if (s.bed.charge.enabled() && s.bed.charge.coulomb) {
+    // The repulsion of two touching grains of the smallest size (Q grows as R, so the force at
+    // contact does not depend on R; per metre of slice it grows as 1/R): the contacts carry it
+    // at an overlap of F / kn. Far past the rigid-grain limit the repulsion, not the contacts,
+    // sets the dynamics, and the step chosen from the contacts does not resolve it.
+    const double r = 0.5 * s.bed.gsd.dmin() * s.bed.size_scale * std::min(s.bed.grading_surface, s.bed.grading_bottom);
+    const double q = dem::grain_charge(s.bed.charge, r);
+    const double to_slice = s.bed.mass_model == dem::MassModel::sphere ? 1.0 : 3 / (4 * r);
+    const double f = dem::screened_coulomb_force(q, q, 2 * r, s.bed.charge.debye_length) * to_slice;
+    const double overlap = f / (s.bed.grain.kn * r);
+    constexpr double kCoulombOverlapLimit = 0.05;
+    if (overlap > kCoulombOverlapLimit)
+      throw std::invalid_argument(
+          "charge_scale = " + num(in.charge_scale) + " with coulomb = true: two of the smallest grains (" + num(2e3 * r) +
+          " mm) touching repel with " + num(f) + " N per metre of slice, which their contacts (kn = " + num(s.bed.grain.kn) +
+          " N/m per m) hold only at " + num(overlap) + " of a radius of overlap (allowed " + num(kCoulombOverlapLimit) +
+          "): the repulsion, not the contacts, would set the dynamics and the step would not resolve it; use charge_scale <= " +
+          num(in.charge_scale * std::sqrt(kCoulombOverlapLimit / overlap)) + " or stiffer contacts");
+  }
   if (t.wheel.lugs > 0 && s.bed.depth <= t.wheel.lug_height)
     throw std::invalid_argument("depth = " + num(s.bed.depth) + " m is not deeper than lug_height = " + num(t.wheel.lug_height) +
                                 " m: the lugs would reach the floor of the bin");

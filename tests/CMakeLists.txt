@@ -39,6 +39,7 @@ regolith_test(runner_tests
   runner/store_test.cpp
   runner/report_test.cpp
   runner/converge_test.cpp
+  runner/stability_test.cpp
 )
 target_compile_definitions(runner_tests PRIVATE REGOLITH_BIN="$<TARGET_FILE:regolith>" REGOLITH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(runner_tests regolith)

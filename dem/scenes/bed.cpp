@@ -21,6 +21,13 @@
 namespace dem::scenes {
 namespace {
 
+// A bin only a few grains across packs badly whatever the fraction: say so.
+std::string few_grains_hint(const BedSpec& spec) {
+  const double d = spec.gsd.dmax() * spec.size_scale * std::max(spec.grading_surface, spec.grading_bottom);
+  const double across = std::min(spec.length, spec.depth) / d;
+  return across < 10 ? ", or make the bin larger: it is only " + num(across) + " of its largest grains across" : std::string();
+}
+
 constexpr double kPi = std::numbers::pi;
 
 void need(bool ok, const std::string& what) {
@@ -99,7 +106,7 @@ std::vector<Seed> draw_grains(const BedSpec& spec, const std::vector<ShapeFigure
       if (attempt > 200000)
         throw std::runtime_error("bed: no room left for grain " + std::to_string(out.size() + 1) +
                                  " in the random placement (area fraction " + num(area / (spec.length * spec.depth) * f0 * f0) +
-                                 " placed); lower pack_fraction (now " + num(spec.pack_fraction) + ")");
+                                 " placed); lower pack_fraction (now " + num(spec.pack_fraction) + ")" + few_grains_hint(spec));
       // Depth drawn with weight 1/grading^2, so that the grain area per unit depth is uniform.
       double y;
       do y = rng.uniform(0, spec.depth); while (rng.uniform() >= std::pow(g_min / grading(y), 2));
@@ -107,7 +114,9 @@ std::vector<Seed> draw_grains(const BedSpec& spec, const std::vector<ShapeFigure
       s.diameter = d0 * s.grading;
       s.envelope = 0.5 * s.diameter / figs[s.shape].equivalent_radius;
       const double r = s.envelope * f0;
-      if (2 * r >= spec.length || 2 * r >= spec.depth) throw std::invalid_argument("bed: grains are larger than the bin");
+      if (2 * r >= spec.length || 2 * r >= spec.depth)
+        throw std::invalid_argument("bed: a grain " + num(2 * s.envelope) + " m across does not fit the " + num(spec.length) + " x " +
+                                    num(spec.depth) + " m bin: make the bin longer and deeper than its grains, or size_scale smaller");
       const double x = rng.uniform(r, spec.length - r);
       if (y < r || y > spec.depth - r) continue;  // clear of the floor and the lid
       const int cx = std::min(ncx - 1, static_cast<int>(x / cell)), cy = std::min(ncy - 1, static_cast<int>(y / cell));
@@ -194,7 +203,7 @@ std::int64_t pack(const BedSpec& spec, std::vector<Seed>& g, double f0, Executor
   while (f < 1.0) {
     if (steps >= limit)
       throw std::runtime_error("bed: the radius expansion jammed at " + num(f) + " of the full grain size; lower pack_fraction (now " +
-                               num(spec.pack_fraction) + ")");
+                               num(spec.pack_fraction) + ")" + few_grains_hint(spec));
     // Growth pauses while some overlap exceeds 2 % of the smaller radius, so that a jam
     // is relieved by the lid rising instead of by overlaps building up.
     if (w.counters().max_overlap_ratio < 0.02) {
@@ -435,12 +444,22 @@ Bed generate_bed(const BedSpec& spec, Executor* ex, const BedProgress& progress)
     };
   SettleCriteria criteria = spec.settle;
   criteria.max_steps = settle_budget(spec, spec.gravity, w.dt());
-  const SettleResult r = settle(
-      w, criteria,
-      [&](const SettleResult& now) {
-        if (progress) progress("settle", static_cast<double>(now.steps) / static_cast<double>(criteria.max_steps));
-      },
-      follow);
+  SettleResult r;
+  try {
+    r = settle(
+        w, criteria,
+        [&](const SettleResult& now) {
+          if (progress) progress("settle", static_cast<double>(now.steps) / static_cast<double>(criteria.max_steps));
+        },
+        follow);
+  } catch (const std::runtime_error& e) {
+    if (!charge || w.status().reason != StopReason::left_domain) throw;
+    // Charged grains that leave the bin were lifted: say by how much the charges outweigh gravity.
+    throw std::runtime_error(std::string(e.what()) + ": the charges lift grains (electrostatic force up to " +
+                             num(charge->ratio_max(spec.gravity)) + " x their weight" +
+                             (spec.charge.coulomb ? ", the grains' mutual repulsion included" : "") + "); lower charge_scale (now " +
+                             num(spec.charge.scale) + ")");
+  }
   const std::int64_t total = r.steps;
 
   BedStats& st = bed.stats;

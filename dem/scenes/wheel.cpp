@@ -404,7 +404,13 @@ bool WheelTest::advance(std::int64_t max_steps) {
     }
     if (charge_ && world_.counters().steps % kChargeUpdate == 0) charge_->apply(world_);
     const Status st = world_.step();
-    if (!st.ok()) throw std::runtime_error(std::string("wheel test stopped in the ") + to_string(phase_) + " phase: " + st.message);
+    if (!st.ok()) {
+      std::string why = std::string("wheel test stopped in the ") + to_string(phase_) + " phase: " + st.message;
+      if (st.reason == StopReason::overlap)
+        why += "; the wheel's load of " + num(result_.load) + " N on contacts of kn = " + num(spec_.wheel.material.kn) +
+               " N/m per m: raise stiffness_scale (or kn), or lower the load";
+      throw std::runtime_error(why);
+    }
     ++step_in_phase_;
     if (phase_ == WheelPhase::drive) result_.overlap_max = std::max(result_.overlap_max, world_.counters().max_overlap_ratio);
     const double fy = world_.body_fy()[b];
