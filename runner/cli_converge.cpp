@@ -160,7 +160,7 @@ void add_converge_command(CLI::App& app) {
       "on one refinement path (the presets by size scale, or a varied knob with the level it varies), a\n"
       "Richardson estimate of the converged value. Writes converge.csv, converge.txt and pareto.png/svg (error\n"
       "against cost, log-log) to --out, and prints the table.\n\n"
-      "Example: regolith converge studies/converge_small.toml --levels draft,standard --vary stiffness_scale=0.4,0.8");
+      "Example: regolith converge studies/table3_earth.toml --levels draft,standard --vary stiffness_scale=0.4,0.8");
   cmd->add_option("file", c->file, "a study file describing one scene (no [sweep])")->required()->check(CLI::ExistingFile);
   cmd->add_option("--db", c->db, "the store the jobs are queued in and read from")->capture_default_str();
   cmd->add_option("--out", c->out, "folder for converge.csv, converge.txt and the Pareto plot (default: <study name>-converge)");

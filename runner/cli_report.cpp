@@ -18,6 +18,7 @@
 
 #include "db/store.hpp"
 #include "dem/electrostatics.hpp"
+#include "dem/scenes/wheel.hpp"
 #include "reports/csv.hpp"
 #include "reports/gnuplot.hpp"
 #include "reports/html.hpp"
@@ -214,6 +215,29 @@ class Report {
     return rows;
   }
 
+  // The speed knobs' checks: jobs whose flow was not quasi-static or whose contacts were too soft.
+  void checks() {
+    int fast = 0, soft = 0, measured = 0;
+    double i_max = 0, ov_max = 0;
+    for (const Job& j : l_.done) {
+      const double in = number(j, "inertial_number"), ov = number(j, "overlap_mean_ratio");
+      if (!std::isfinite(in)) continue;  // a store older than schema 6
+      ++measured;
+      i_max = std::max(i_max, in), ov_max = std::max(ov_max, ov);
+      fast += in >= dem::scenes::kQuasiStaticInertial;
+      soft += ov >= dem::scenes::kOverlapLimit;
+    }
+    if (measured == 0) return;
+    const std::string text =
+        "Checks of the speed knobs: " + std::to_string(fast) + " of " + std::to_string(measured) +
+        " jobs ran above the quasi-static inertial number " + fmt(dem::scenes::kQuasiStaticInertial) + " (largest " + fmt(i_max) +
+        ": their forces carry inertia the real wheel would not see; a slower wheel or a lower density_scale brings it down), " +
+        std::to_string(soft) + " with a mean contact overlap above " + fmt(dem::scenes::kOverlapLimit) + " of the radius (largest " +
+        fmt(ov_max) + "; stiffer contacts bring it down). Both are in jobs.csv per job.";
+    if (fast + soft > 0) page_.raw("<p class=\"warn\">" + reports::html_escape(text) + "</p>\n");
+    else page_.paragraph(text);
+  }
+
   void intro() {
     page_.paragraph(info_.description.empty() ? "(no description)" : info_.description);
     std::map<std::string, int> status;
@@ -229,6 +253,7 @@ class Report {
       for (const Job& j : l_.not_done) rows.push_back({std::to_string(j.r.job), j.r.label, j.r.status, j.r.error});
       page_.table({"job", "label", "status", "reason"}, rows, 9);
     }
+    checks();
     // The parameters: those every job shares, then the swept ones.
     std::vector<const Job*> all;
     for (const Job& j : l_.done) all.push_back(&j);

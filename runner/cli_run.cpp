@@ -88,8 +88,8 @@ std::vector<std::uint8_t> interleave(std::initializer_list<const std::vector<T>*
   return out;
 }
 
-db::ResultRow result_row(const dem::scenes::WheelResult& r, const std::string& bed_key, double bed_seconds, double wall,
-                         double rate) {
+db::ResultRow result_row(const dem::scenes::WheelResult& r, const WheelSetup& setup, const std::string& bed_key, double bed_seconds,
+                         double wall, double rate) {
   db::ResultRow row;
   auto& n = row.numbers;
   n = {{"load_N", r.load},
@@ -120,6 +120,8 @@ db::ResultRow result_row(const dem::scenes::WheelResult& r, const std::string& b
                      {"overlap_mean_ratio", r.overlap_mean},
                      {"overlap_max_ratio", r.overlap_max},
                      {"memory_bytes", static_cast<double>(r.memory_bytes)},
+                     {"charge_ratio_estimate", setup.charge_ratio_estimate},
+                     {"electrostatics_skipped", setup.electrostatics_skipped ? 1.0 : 0.0},
                      {"gravity_m_s2", r.gravity},
                      {"dt_s", r.dt},
                      {"elements", static_cast<double>(r.elements)},
@@ -385,7 +387,7 @@ class Slot {
       bool stored = false;
       {
         Timer t(store_seconds_);
-        stored = finish_with_retries(c, result_row(r, bed_key, bed_seconds, wall, rate), series, snaps);
+        stored = finish_with_retries(c, result_row(r, setup, bed_key, bed_seconds, wall, rate), series, snaps);
       }
       std::lock_guard lock(sh_.m);
       if (stored) ++sh_.done;

@@ -120,7 +120,9 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
       .field("load_N", r.load)
       .field("slip", t.slip)
       .field("actual_slip", r.slip)
-      .field("charge_scale", bs.charge.scale)
+      .field("charge_scale", c.in.charge_scale)
+      .field("charge_ratio_estimate", setup.charge_ratio_estimate)
+      .field("electrostatics_skipped", setup.electrostatics_skipped)
       .field("static_sinkage_m", r.static_sinkage)
       .field("static_lug_sinkage_m", r.static_lug_sinkage)
       .field("static_vertical_N", r.static_vertical);
@@ -175,8 +177,12 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
   std::printf("  sinkage (rim)       %s\n", pm(r.sinkage, 1e3, "mm").c_str());
   std::printf("  DP/W %.4f   T/(W r) %.4f   over the last %.0f %% of %.3f m of rim travel\n", r.dp_over_w, r.t_over_wr,
               100 * t.window, t.travel);
-  if (bs.charge.scale > 0)
-    std::printf("  electrostatic / gravitational force: max %.3g, mean %.3g\n", r.charge_ratio_max, r.charge_ratio_mean);
+  if (setup.electrostatics_skipped)
+    std::printf("  electrostatics left out: estimated largest force %.3g of a grain's weight, below --charge-skip-ratio %.3g\n",
+                setup.charge_ratio_estimate, c.in.charge_skip_ratio);
+  else if (bs.charge.scale > 0)
+    std::printf("  electrostatic / gravitational force: max %.3g, mean %.3g (estimated up front: %.3g)\n", r.charge_ratio_max,
+                r.charge_ratio_mean, setup.charge_ratio_estimate);
   std::printf("  energy over the drive: work in %.4g J, dissipated %.4g J, books close to %.2g of the work\n", r.drive_work,
               r.drive_dissipated, r.drive_energy_balance);
   std::printf("  inertial number %.2g (%s: quasi-static below %.0e); overlap mean %.2g, max %.2g of the radius (%s %.0e)\n",
@@ -244,6 +250,10 @@ void add_wheel_command(CLI::App& app) {
   cmd->add_option("--subsolar-angle", c->in.subsolar_angle, "angle from the subsolar point theta, degrees (Table 4: 0-6)")
       ->capture_default_str();
   cmd->add_flag("--coulomb", c->in.coulomb, "add the Debye-screened repulsion between the grain charges");
+  cmd->add_option("--charge-skip-ratio", c->in.charge_skip_ratio,
+                  "leave electrostatics out when their estimated largest force on a grain is below this fraction of its\n"
+                  "weight (0 = never)")
+      ->capture_default_str();
   cmd->add_option("--debye-length", c->in.debye_length, "screening length of the repulsion, m")->capture_default_str();
   cmd->add_option("--coulomb-cutoff", c->in.coulomb_cutoff, "cutoff of the repulsion, m (0 = three largest grain diameters)")
       ->capture_default_str();

@@ -176,6 +176,11 @@ std::vector<ParamDef> make_defs() {
                      [](W& w) -> double& { return w.debye_length; }));
   d.push_back(number("environment", "coulomb_cutoff", "m", 0, false, 10, false, "cutoff of the repulsion (0 = three grain diameters)",
                      [](W& w) -> double& { return w.coulomb_cutoff; }));
+  d.push_back(neutral_at(number("environment", "charge_skip_ratio", "-", 0, false, 1, false,
+                                "leave electrostatics out when their estimated largest force is below this fraction of a "
+                                "grain's weight (0 = never)",
+                                [](W& w) -> double& { return w.charge_skip_ratio; }),
+                         0.0));
   // [run]
   d.push_back(number("run", "slip", "-", -1, false, 1, false, "slip i = 1 - v/(omega r); below 0 only with braking = true",
                      [](W& w) -> double& { return w.test.slip; }));

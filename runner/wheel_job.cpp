@@ -75,7 +75,21 @@ WheelSetup resolve(WheelInputs in) {
   s.bed.charge.debye_length = in.debye_length;
   s.bed.charge.cutoff = in.coulomb_cutoff;
   dem::validate(s.bed.charge);
-  if (s.bed.charge.enabled() && s.bed.charge.coulomb) {
+  if (s.bed.charge.enabled()) {
+    // The smallest grain feels the largest ratio (the force grows as R, the weight as R^3),
+    // at the smaller of the two gravities it meets.
+    const double r = 0.5 * s.bed.gsd.dmin() * s.bed.size_scale * std::min(s.bed.grading_surface, s.bed.grading_bottom);
+    const double weight = dem::spherical_weight(r, s.bed.grain.density, std::min(in.gravity, in.bed_gravity));
+    double f = std::fabs(dem::electrostatic_force(s.bed.charge, r));
+    if (s.bed.charge.coulomb) {
+      const double q = dem::grain_charge(s.bed.charge, r);
+      f += dem::screened_coulomb_force(q, q, 2 * r, s.bed.charge.debye_length);
+    }
+    s.charge_ratio_estimate = f / weight;
+    if (!(in.charge_skip_ratio >= 0)) throw std::invalid_argument("charge_skip_ratio = " + num(in.charge_skip_ratio) + " must be >= 0");
+    s.electrostatics_skipped = s.charge_ratio_estimate < in.charge_skip_ratio;
+  }
+  if (s.bed.charge.enabled() && s.bed.charge.coulomb && !s.electrostatics_skipped) {
     // The repulsion of two touching grains of the smallest size (Q grows as R, so the force at
     // contact does not depend on R; per metre of slice it grows as 1/R): the contacts carry it
     // at an overlap of F / kn. Far past the rigid-grain limit the repulsion, not the contacts,
@@ -94,6 +108,7 @@ WheelSetup resolve(WheelInputs in) {
           "): the repulsion, not the contacts, would set the dynamics and the step would not resolve it; use charge_scale <= " +
           num(in.charge_scale * std::sqrt(kCoulombOverlapLimit / overlap)) + " or stiffer contacts");
   }
+  if (s.electrostatics_skipped) s.bed.charge = dem::ChargeSpec{};  // the uncharged bed: shared with uncharged jobs
   if (t.wheel.lugs > 0 && s.bed.depth <= t.wheel.lug_height)
     throw std::invalid_argument("depth = " + num(s.bed.depth) + " m is not deeper than lug_height = " + num(t.wheel.lug_height) +
                                 " m: the lugs would reach the floor of the bin");

@@ -27,6 +27,10 @@ struct WheelInputs {
   std::string geometry = "exact";   // exact or clump
   double wheel_friction = -1;       // < 0 = the grain friction
   double charge_scale = 0, field = 9.9, subsolar_angle = 0, debye_length = 1.0, coulomb_cutoff = 0;
+  // Electrostatics left out when their largest force on a grain, estimated up front for the
+  // smallest grain (Eq. 11 over Eq. 12, plus the repulsion of a touching twin with coulomb),
+  // is below this fraction of its weight; 0 = never left out.
+  double charge_skip_ratio = 0;
   bool coulomb = false;
   bool braking = false;             // allows slip in [-1, 0): the wheel pushed faster than it turns
 };
@@ -34,6 +38,8 @@ struct WheelInputs {
 struct WheelSetup {
   dem::scenes::BedSpec bed;
   dem::scenes::WheelTestSpec test;
+  double charge_ratio_estimate = 0;   // largest electrostatic / gravitational force, estimated up front
+  bool electrostatics_skipped = false;  // below charge_skip_ratio: the job runs without charges
 };
 
 // Fills the knobs left to the preset (stiffness, speed, travel, depth, size) and the

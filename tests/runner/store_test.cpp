@@ -370,6 +370,7 @@ TEST(Store, OlderSchemaIsMigratedForward) {
            "ALTER TABLE results DROP COLUMN drive_dissipated_J; ALTER TABLE results DROP COLUMN drive_energy_balance; "
            "ALTER TABLE results DROP COLUMN inertial_number; ALTER TABLE results DROP COLUMN overlap_mean_ratio; "
            "ALTER TABLE results DROP COLUMN overlap_max_ratio; ALTER TABLE results DROP COLUMN memory_bytes; "
+           "ALTER TABLE results DROP COLUMN charge_ratio_estimate; ALTER TABLE results DROP COLUMN electrostatics_skipped; "
            "DELETE FROM schema_version; INSERT INTO schema_version VALUES (1)");
   }
   auto r = run("query \"SELECT 1\" --db " + db, true);
