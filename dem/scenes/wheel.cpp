@@ -272,7 +272,9 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const BedSpec& bed_spec, std::sp
   }
   if (r.at != checkpoint.size()) ByteReader::fail("trailing bytes after the wheel test");
   if (bed_spec.charge.enabled() && bed_spec.charge.coulomb)
-    charge_ = std::make_shared<const ChargeForces>(world_, Bed::kFirstGrain, bed_spec.charge, bed_spec.grain.density, wheel_);
+    // The restored grains carry density_scale times their mass: the charges follow the real radius.
+    charge_ = std::make_shared<const ChargeForces>(world_, Bed::kFirstGrain, bed_spec.charge,
+                                                   bed_spec.grain.density * spec_.density_scale, wheel_);
   if (phase_ == WheelPhase::done) finish();
 }
 

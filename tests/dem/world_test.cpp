@@ -268,6 +268,72 @@ TEST(World, ScalingBodiesKeepsTheEnergyBalance) {
   }
 }
 
+// Two equal disks in a head-on collision: restitution, and the time they touch.
+struct Collision {
+  double restitution = 0, contact_time = 0, dt = 0;
+};
+Collision head_on(double inertia_scale) {
+  World w(WorldDef{.gy = 0}, grain_and_wall());
+  for (double x : {-1e-3, 1e-3}) {  // just touching: both runs meet at the same phase of their steps
+    BodyDef d;
+    d.disks.push_back({x, 0, 1e-3, 0});
+    d.vx = x < 0 ? 0.05 : -0.05;
+    w.add_body(d);
+  }
+  w.scale_inertia(inertia_scale, 0);
+  Collision c;
+  c.dt = w.dt();
+  std::int64_t touching = 0;
+  for (int k = 0; k < 200000 && (touching == 0 || w.counters().touching > 0); ++k) {
+    EXPECT_TRUE(w.step().ok());
+    if (w.counters().touching > 0) ++touching;
+  }
+  c.contact_time = static_cast<double>(touching) * c.dt;
+  c.restitution = (w.body_vx()[1] - w.body_vx()[0]) / 0.1;
+  return c;
+}
+
+TEST(World, DensityScalingStretchesTimeByItsRootAndKeepsTheRestitution) {
+  // k, zeta and the approach speed fixed, the masses x 4: omega_n = sqrt(k / m) halves, so the
+  // critical step and the contact time double, while the restitution, a function of zeta
+  // alone for the linear spring-dashpot, does not change.
+  const Collision one = head_on(1.0), four = head_on(4.0);
+  EXPECT_NEAR(four.dt / one.dt, 2.0, 1e-12);
+  EXPECT_NEAR(four.contact_time / one.contact_time, 2.0, 2 * one.dt / one.contact_time);
+  EXPECT_NEAR(four.restitution, one.restitution, 1e-6);
+  EXPECT_GT(one.restitution, 0.05);
+  EXPECT_LT(one.restitution, 0.5);
+  // With gravity divided by the same factor a disk rests on the floor at the same overlap: its
+  // weight is unchanged.
+  WorldDef def;
+  def.gy = -9.81;
+  World a = one_disk_on_floor(def), b = one_disk_on_floor(def);
+  b.scale_inertia(4.0, 1);
+  b.set_gravity(0, -9.81 / 4);
+  ASSERT_TRUE(a.run(40000).ok());
+  ASSERT_TRUE(b.run(40000).ok());
+  EXPECT_NEAR(b.body_y()[1], a.body_y()[1], 1e-9 * 0.25e-3);
+  EXPECT_NEAR(b.energy_residual(), 0.0, 1e-12);
+}
+
+TEST(World, MeanOverlapIsTheAverageOverTouchingContacts) {
+  // Three disks of radius 1 mm in a row, the outer pairs overlapping by 1 % and 3 % of a
+  // radius: the mean overlap ratio is 2 %, the largest 3 %, less what the first step's push
+  // opens, (k u / m) dt^2 / 2, about 0.5 % of each overlap at dt_safety 0.2.
+  World w(WorldDef{.gy = 0}, grain_and_wall());
+  const double r = 1e-3;
+  for (double x : {-2 * r + 0.01 * r, 0.0, 2 * r - 0.03 * r}) {
+    BodyDef d;
+    d.disks.push_back({x, 0, r, 0});
+    w.add_body(d);
+  }
+  ASSERT_TRUE(w.step().ok());
+  EXPECT_EQ(w.counters().touching, 2);
+  EXPECT_NEAR(w.counters().mean_overlap_ratio, 0.02, 0.01 * 0.02);
+  EXPECT_NEAR(w.counters().max_overlap_ratio, 0.03, 0.01 * 0.03);
+  EXPECT_LT(w.counters().max_overlap_ratio, 0.03);
+}
+
 TEST(World, ClumpMassComesFromTheUnion) {
   World w(WorldDef{}, grain_and_wall());
   BodyDef d;

@@ -66,9 +66,15 @@ std::string query(const std::string& db, const std::string& sql, const std::stri
   return r.out;
 }
 
-void table_row(const Cell& c, const std::string& outcome) {
+void table_row(const Cell& c, std::string outcome) {
   const char* path = std::getenv("REGOLITH_STABILITY_TABLE");
   if (!path) return;
+  // One line, without the temporary file's name.
+  while (!outcome.empty() && (outcome.back() == '\n' || outcome.back() == ' ')) outcome.pop_back();
+  if (const std::size_t toml = outcome.find(".toml:"); toml != std::string::npos) {
+    const std::size_t from = outcome.rfind(' ', toml) + 1, to = outcome.find(": ", toml + 6);
+    if (to != std::string::npos) outcome.erase(from, to + 2 - from);
+  }
   std::ofstream(path, std::ios::app) << "| " << c.name << " | " << outcome << " |\n";
 }
 
