@@ -751,13 +751,13 @@ int Store::cancel(const std::string& job, const std::string& study) {
 std::vector<StudyResult> Store::study_results(const std::string& study) {
   if (!this->study(study)) throw Error("no study named '" + study + "' (regolith study list shows them)");
   Statement q = c_->prepare(
-      "SELECT j.id, sj.label, j.params, j.status, coalesce(j.error, ''), r.* FROM studies s JOIN study_jobs sj ON sj.study_id = s.id "
+      "SELECT j.id, sj.label, j.params, j.status, coalesce(j.error, ''), j.identity, r.* FROM studies s JOIN study_jobs sj ON sj.study_id = s.id "
       "JOIN jobs j ON j.id = sj.job_id LEFT JOIN results r ON r.job_id = j.id WHERE s.name = ? ORDER BY j.id");
   q.bind(1, study);
   std::vector<StudyResult> out;
   while (q.step()) {
-    StudyResult r{q.integer(0), q.text(1), q.text(2), q.text(3), q.text(4), {}};
-    for (int i = 5; i < q.columns(); ++i)
+    StudyResult r{q.integer(0), q.text(1), q.text(2), q.text(3), q.text(4), {}, q.text(5)};
+    for (int i = 6; i < q.columns(); ++i)
       if (q.type(i) == SQLITE_FLOAT || q.type(i) == SQLITE_INTEGER) r.numbers[q.column_name(i)] = q.real(i);
     out.push_back(std::move(r));
   }

@@ -80,6 +80,7 @@ struct StudyResult {
   std::int64_t job = 0;
   std::string label, params, status, error;
   std::map<std::string, double> numbers;  // every REAL or INTEGER results column
+  std::string identity;                   // the job's identity (32 hex digits)
 };
 
 struct FitRow {

@@ -23,7 +23,7 @@ struct ConvergeCommand {
   std::string file, db = "regolith.db", out, quantities = "dp,torque,sinkage", slips = "0.2,0.6", levels = "draft,standard,paper",
               around = "draft", reference, format = "table";
   std::vector<std::string> vary;
-  int replicates = 2, threads = 0;
+  int replicates = 3, threads = 0;
   bool no_run = false;
 };
 
@@ -155,10 +155,13 @@ void add_converge_command(CLI::App& app) {
       "one-knob-at-a-time variations (--vary key=v1,v2) around the preset --around -- at each of --slips, on\n"
       "--replicates beds each, through the normal queue (one study '<name>-converge': stopped runs resume,\n"
       "finished jobs are reused). For each level: wall time, element-steps and memory per job; for each\n"
-      "quantity and slip: the mean over the beds, their scatter, the deviation from the reference level and\n"
-      "that deviation in combined standard errors (|z| < 2 is within the noise); and, where three levels lie\n"
-      "on one refinement path (the presets by size scale, or a varied knob with the level it varies), a\n"
-      "Richardson estimate of the converged value. Writes converge.csv, converge.txt and pareto.png/svg (error\n"
+      "quantity and slip: the mean over the beds, their scatter, the deviation from the reference level, its\n"
+      "standard error (bed by bed where both levels ran the same seeds) and z, a bias at 95 % when |z| passes\n"
+      "Student's t for its degrees of freedom (with two beds that is 12.7: run more beds to tell bias from\n"
+      "noise); and, where three levels lie on one refinement path (a varied knob with the level it varies\n"
+      "around; the presets along their size scale, a heuristic since every preset knob moves with it), a\n"
+      "Richardson estimate at the path's target (size, stiffness and speed scale 1, the real density, an\n"
+      "exact step, an endless drive). Writes converge.csv, converge.txt and pareto.png/svg (error\n"
       "against cost, log-log) to --out, and prints the table.\n\n"
       "Example: regolith converge studies/table3_earth.toml --levels draft,standard --vary stiffness_scale=0.4,0.8");
   cmd->add_option("file", c->file, "a study file describing one scene (no [sweep])")->required()->check(CLI::ExistingFile);

@@ -224,8 +224,9 @@ void add_wheel_command(CLI::App& app) {
                   "bin length, m (0 = what the test needs: travel plus the wheel's outer diameter before and\n"
                   "after; default: the preset's)");
   cmd->add_option("--density-scale", c->in.density_scale,
-                  "grain and wheel inertia x this with gravity / this: forces unchanged, the step sqrt(this) longer;\n"
-                  "valid while the flow stays quasi-static (the inertial number is printed)")
+                  "grain and wheel inertia x this (1-1e4) with gravity / this: weights, elastic forces, damping\n"
+                  "ratio and restitution unchanged, the step sqrt(this) longer; valid while the flow stays\n"
+                  "quasi-static (the inertial number is printed)")
       ->capture_default_str();
   cmd->add_option("--skin", c->in.skin, "Verlet skin of the contact search, m (0 = 0.4 x the smallest disk radius)")
       ->capture_default_str();

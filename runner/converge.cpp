@@ -34,12 +34,22 @@ double resolved(const Level& l, const std::string& key) {
 
 }  // namespace
 
-std::optional<double> refinement_h(const std::string& key, double v) {
+std::optional<Refinement> refinement(const std::string& key, double v) {
   if (!(v > 0)) return std::nullopt;
-  if (key == "size_scale" || key == "dt_safety" || key == "speed_scale") return v;
-  if (key == "stiffness_scale" || key == "travel") return 1 / v;
-  if (key == "density_scale") return std::sqrt(v);  // density s acts like a wheel sqrt(s) times faster
+  if (key == "size_scale" || key == "speed_scale") return Refinement{v, 1};
+  if (key == "stiffness_scale") return Refinement{1 / v, 1};
+  if (key == "density_scale") return Refinement{std::sqrt(v), 1};
+  if (key == "dt_safety") return Refinement{v, 0};
+  if (key == "travel") return Refinement{1 / v, 0};
   return std::nullopt;
+}
+
+double t95(int dof) {
+  static const double t[] = {12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228,
+                             2.201, 2.179, 2.160, 2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086};
+  if (dof < 1) return 1.960;
+  if (dof <= 20) return t[dof - 1];
+  return dof <= 30 ? 2.042 : dof <= 60 ? 2.000 : 1.960;
 }
 
 std::vector<Level> converge_ladder(const std::string& text, const std::string& source, const LadderSpec& spec,
@@ -96,7 +106,7 @@ std::vector<Level> converge_ladder(const std::string& text, const std::string& s
   for (const std::string& p : spec.presets) {
     if (!names.insert(p).second) throw StudyError("converge: --levels names " + p + " twice");
     levels.push_back(make(p, nullptr, kNaN, p));
-    if (const auto h = refinement_h("size_scale", resolved(levels.back(), "size_scale"))) levels.back().h = *h;
+    if (const auto r = refinement("size_scale", resolved(levels.back(), "size_scale"))) levels.back().h = r->h, levels.back().target = r->target;
   }
   for (const std::string& v : spec.vary) {
     const std::size_t eq = v.find('=');
@@ -113,14 +123,15 @@ std::vector<Level> converge_ladder(const std::string& text, const std::string& s
       const std::string level_name = spec.around + " " + key + "=" + item;
       if (!names.insert(level_name).second) throw StudyError("converge: --vary gives " + level_name + " twice");
       levels.push_back(make(spec.around, d, x, level_name));
-      if (const auto h = refinement_h(key, x)) levels.back().h = *h;
+      if (const auto r = refinement(key, x)) levels.back().h = r->h, levels.back().target = r->target;
     }
   }
   return levels;
 }
 
-Extrapolation richardson(std::vector<double> h, std::vector<double> f) {
+Extrapolation richardson(std::vector<double> h, std::vector<double> f, double target, std::vector<double> se) {
   Extrapolation e;
+  if (se.size() != h.size()) se.assign(h.size(), 0.0);
   std::vector<std::size_t> order(h.size());
   for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return h[a] < h[b]; });
@@ -128,27 +139,38 @@ Extrapolation richardson(std::vector<double> h, std::vector<double> f) {
     e.why = "fewer than three levels";
     return e;
   }
-  // The three nearest the limit, coarsest first: h1 > h2 > h3 > 0.
-  const double h1 = h[order[2]], h2 = h[order[1]], h3 = h[order[0]];
-  const double f1 = f[order[2]], f2 = f[order[1]], f3 = f[order[0]];
-  if (!(h3 > 0) || !(h2 > h3) || !(h1 > h2)) {
-    e.why = "the levels need three distinct positions above the limit";
+  // The three nearest the target, coarsest first: h1 > h2 > h3 > target.
+  const std::size_t i1 = order[2], i2 = order[1], i3 = order[0];
+  const double h1 = h[i1] - target, h2 = h[i2] - target, h3 = h[i3] - target;
+  if (h3 == 0) {
+    e.why = "a level sits at the target: its value is the answer";
     return e;
   }
+  if (!(h3 > 0) || !(h2 > h3) || !(h1 > h2)) {
+    e.why = "the levels need three distinct positions on one side of the target";
+    return e;
+  }
+  const double f1 = f[i1], f2 = f[i2], f3 = f[i3];
   if (!std::isfinite(f1) || !std::isfinite(f2) || !std::isfinite(f3)) {
     e.why = "a level has no value";
     return e;
   }
   const double d1 = f1 - f2, d2 = f2 - f3;
+  const double noise = std::sqrt(se[i2] * se[i2] + se[i3] * se[i3]);
+  if (std::isfinite(noise) && std::fabs(d2) <= 2 * noise) {
+    e.why = "the finest step is within twice its standard error";
+    return e;
+  }
   if (d2 == 0 || d1 / d2 <= 0) {
     e.why = "not monotone: the finest step changes direction";
     return e;
   }
   const double ratio = d1 / d2;
   const auto g = [&](double p) { return (std::pow(h1, p) - std::pow(h2, p)) / (std::pow(h2, p) - std::pow(h3, p)); };
-  double lo = 1e-6, hi = 20;
+  constexpr double kMinOrder = 0.3, kMaxOrder = 20;
+  double lo = kMinOrder, hi = kMaxOrder;
   if (ratio <= g(lo)) {
-    e.why = "diverging: the finest step is the larger";
+    e.why = "order below 0.3: no clear convergence";
     return e;
   }
   if (ratio >= g(hi)) {
@@ -160,6 +182,7 @@ Extrapolation richardson(std::vector<double> h, std::vector<double> f) {
     (g(mid) < ratio ? lo : hi) = mid;
   }
   e.order = 0.5 * (lo + hi);
+  // f = f_t + C (h - target)^p: f_t at the target.
   const double c = d2 / (std::pow(h2, e.order) - std::pow(h3, e.order));
   e.value = f3 - c * std::pow(h3, e.order);
   return e;
@@ -192,21 +215,24 @@ ConvergeTable converge_table(std::vector<Level> levels, const Loaded& loaded, co
   t.quantities = qs;
   t.slips = slips;
   t.reference = reference;
-  std::map<std::string, const Job*> by_params;
-  for (const Job& j : loaded.done) by_params[j.r.params] = &j;
+  std::map<std::string, const Job*> by_identity;
+  for (const Job& j : loaded.done) by_identity[j.r.identity] = &j;
   const std::size_t nl = t.levels.size(), ns = slips.size(), nq = qs.size();
   t.cost.resize(nl);
   t.cells.assign(nl, std::vector<std::vector<Cell>>(ns, std::vector<Cell>(nq)));
+  // Each finished bed's value by its seed: [level][slip][quantity] seed -> value.
+  std::vector<std::vector<std::vector<std::map<std::string, double>>>> by_seed(
+      nl, std::vector<std::vector<std::map<std::string, double>>>(ns, std::vector<std::map<std::string, double>>(nq)));
   for (std::size_t l = 0; l < nl; ++l) {
     LevelCost& c = t.cost[l];
     std::vector<std::vector<const Job*>> per_slip(ns);
     for (const StudyJob& sj : t.levels[l].study.jobs) {
       ++c.total;
-      const auto it = by_params.find(sj.params);
-      if (it == by_params.end()) continue;
+      const auto it = by_identity.find(sj.identity);
+      if (it == by_identity.end()) continue;
       const Job& j = *it->second;
       ++c.done;
-      c.wall_s += number(j, "wall_seconds") + number(j, "bed_seconds");
+      c.wall_s += number(j, "wall_seconds");  // from the claim: building or waiting for its bed included
       double steps = 0;
       for (const char* k : {"resettle_steps", "lower_steps", "sink_steps", "drive_steps"}) steps += number(j, k);
       c.element_steps += number(j, "elements") * steps;
@@ -219,7 +245,10 @@ ConvergeTable converge_table(std::vector<Level> levels, const Loaded& loaded, co
       for (std::size_t q = 0; q < nq; ++q) {
         Cell& cell = t.cells[l][s][q];
         std::vector<fitting::Point> pts;
-        for (const Job* j : per_slip[s]) pts.push_back(point(*j, qs[q]));
+        for (const Job* j : per_slip[s]) {
+          pts.push_back(point(*j, qs[q]));
+          by_seed[l][s][q][j->p.at("seed")] = pts.back().value;
+        }
         cell.n = static_cast<int>(pts.size());
         if (pts.empty()) {
           cell.mean = cell.scatter = cell.se = kNaN;
@@ -235,12 +264,14 @@ ConvergeTable converge_table(std::vector<Level> levels, const Loaded& loaded, co
           cell.se = cell.scatter / std::sqrt(static_cast<double>(cell.n));
         } else {
           cell.scatter = kNaN;
-          cell.se = pts[0].se;  // one bed: the block-averaging error of its window
+          cell.se = pts[0].se;  // one bed: the block-averaging error of its window only
         }
       }
   }
   // Deviations from the reference, relative to its largest |value| over the slips (a drawbar
-  // pull near zero at low slip would make a per-slip ratio meaningless).
+  // pull near zero at low slip would make a per-slip ratio meaningless). Two levels that ran
+  // the same seeds are compared bed by bed: their beds (or bed draws) are shared, so the
+  // difference's scatter is what counts, with n - 1 degrees of freedom.
   t.error.assign(nl, 0.0);
   for (std::size_t q = 0; q < nq; ++q) {
     double scale = 0;
@@ -251,8 +282,31 @@ ConvergeTable converge_table(std::vector<Level> levels, const Loaded& loaded, co
         const Cell& r = t.cells[reference][s][q];
         c.deviation = c.mean - r.mean;
         c.relative = scale > 0 ? c.deviation / scale : kNaN;
-        const double noise = std::sqrt(c.se * c.se + r.se * r.se);
-        c.z = static_cast<int>(l) == reference ? 0.0 : noise > 0 ? c.deviation / noise : kNaN;
+        if (static_cast<int>(l) == reference) {
+          c.se_deviation = c.z = c.z95 = 0;
+          continue;
+        }
+        const auto& mine = by_seed[l][s][q];
+        const auto& ref = by_seed[reference][s][q];
+        bool same_seeds = mine.size() >= 2 && mine.size() == ref.size();
+        for (const auto& [seed, v] : mine) same_seeds = same_seeds && ref.count(seed);
+        int dof = 0;
+        if (same_seeds) {
+          std::vector<double> d;
+          for (const auto& [seed, v] : mine) d.push_back(v - ref.at(seed));
+          double m = 0, ss = 0;
+          for (double x : d) m += x;
+          m /= static_cast<double>(d.size());
+          for (double x : d) ss += (x - m) * (x - m);
+          c.paired = true;
+          c.se_deviation = std::sqrt(ss / static_cast<double>(d.size() - 1) / static_cast<double>(d.size()));
+          dof = static_cast<int>(d.size()) - 1;
+        } else {
+          c.se_deviation = std::sqrt(c.se * c.se + r.se * r.se);
+          dof = c.n >= 2 && r.n >= 2 ? std::min(c.n, r.n) - 1 : 0;  // one bed: the windows' errors, normal
+        }
+        c.z = c.se_deviation > 0 ? c.deviation / c.se_deviation : kNaN;
+        c.z95 = t95(dof);
       }
   }
   for (std::size_t l = 0; l < nl; ++l) {
@@ -261,8 +315,8 @@ ConvergeTable converge_table(std::vector<Level> levels, const Loaded& loaded, co
       for (std::size_t q = 0; q < nq; ++q) ss += t.cells[l][s][q].relative * t.cells[l][s][q].relative;
     t.error[l] = std::sqrt(ss / static_cast<double>(ns * nq));  // NaN when a cell is missing
   }
-  // Refinement paths: the presets (along their size scale), and each varied key with the
-  // level it was varied around.
+  // Refinement paths: the presets (along their size scale, a heuristic path, since every preset
+  // knob moves with it), and each varied key with the level it was varied around.
   std::map<std::string, std::vector<int>> paths;
   for (std::size_t l = 0; l < nl; ++l) {
     const Level& L = t.levels[l];
@@ -270,33 +324,32 @@ ConvergeTable converge_table(std::vector<Level> levels, const Loaded& loaded, co
     paths[L.knob.empty() ? "presets" : L.knob].push_back(static_cast<int>(l));
   }
   for (auto& [name, members] : paths) {
+    std::map<int, Refinement> at;
+    for (int m : members) at[m] = {t.levels[m].h, t.levels[m].target};
     if (name != "presets") {
       // The level varied around, at its own value of the key.
       for (std::size_t l = 0; l < nl; ++l) {
         const Level& L = t.levels[l];
         if (!L.knob.empty() || L.preset != t.levels[members.front()].preset) continue;
-        if (const auto h = refinement_h(name, resolved(L, name))) {
+        if (const auto r = refinement(name, resolved(L, name))) {
           bool dup = false;
-          for (int m : members) dup |= t.levels[m].h == *h;
-          if (!dup) members.push_back(static_cast<int>(l));
+          for (int m : members) dup |= at[m].h == r->h;
+          if (!dup) members.push_back(static_cast<int>(l)), at[static_cast<int>(l)] = *r;
         }
       }
     }
     if (members.size() < 3) continue;
-    const auto h_of = [&](int l) {
-      if (name == "presets") return t.levels[l].h;
-      return t.levels[l].knob.empty() ? refinement_h(name, resolved(t.levels[l], name)).value_or(0) : t.levels[l].h;
-    };
-    std::sort(members.begin(), members.end(), [&](int a, int b) { return h_of(a) > h_of(b); });
+    std::sort(members.begin(), members.end(), [&](int a, int b) { return at[a].h > at[b].h; });
     ConvergeTable::Path p;
     p.name = name;
+    p.target = at[members.front()].target;
     p.levels = members;
     p.estimate.assign(ns, std::vector<Extrapolation>(nq));
     for (std::size_t s = 0; s < ns; ++s)
       for (std::size_t q = 0; q < nq; ++q) {
-        std::vector<double> h, f;
-        for (int m : members) h.push_back(h_of(m)), f.push_back(t.cells[m][s][q].mean);
-        p.estimate[s][q] = richardson(h, f);
+        std::vector<double> h, f, se;
+        for (int m : members) h.push_back(at[m].h), f.push_back(t.cells[m][s][q].mean), se.push_back(t.cells[m][s][q].se);
+        p.estimate[s][q] = richardson(h, f, p.target, se);
       }
     t.paths.push_back(std::move(p));
   }
@@ -319,11 +372,15 @@ const char* short_name(fitting::Quantity q) {
 std::string converge_csv(const ConvergeTable& t) {
   reports::Csv csv({"level", "preset", "knob", "value", "h", "jobs_done", "jobs", "wall_s_per_job", "element_steps_per_job",
                     "memory_MB", "error_rms_relative", "slip", "quantity", "mean", "scatter_sd", "se", "reference_mean",
-                    "deviation", "relative_deviation", "z", "order", "note"});
+                    "deviation", "relative_deviation", "se_deviation", "paired", "z", "z95", "order", "note"});
   csv.comment("regolith converge: each level's cost and its deviation from the reference level '" + t.levels[t.reference].name + "'");
   csv.comment("mean over the replicates (beds); scatter_sd their sample standard deviation; se the mean's standard error");
-  csv.comment("relative_deviation: deviation / the reference's largest |mean| over the slips; z: deviation / combined se");
-  csv.comment("rows 'extrapolated (PATH)': Richardson's f0 of f = f0 + C h^p through the path's three finest levels");
+  csv.comment("(with one bed, the block-averaging error of its window only: the bed-to-bed scatter is not in it)");
+  csv.comment("relative_deviation: deviation / the reference's largest |mean| over the slips; se_deviation: from the per-seed");
+  csv.comment("differences when paired = 1 (both levels ran the same seeds), else the two se combined; z = deviation / se_deviation,");
+  csv.comment("a bias at 95 % when |z| > z95 (Student's t for the degrees of freedom)");
+  csv.comment("rows 'extrapolated (PATH)': Richardson's f = f_t + C (h - target)^p through the path's three levels nearest its target,");
+  csv.comment("at the target (h holds it); the presets' path moves every preset knob at once, so its estimate is a heuristic");
   for (std::size_t l = 0; l < t.levels.size(); ++l) {
     const Level& L = t.levels[l];
     const LevelCost& c = t.cost[l];
@@ -334,18 +391,23 @@ std::string converge_csv(const ConvergeTable& t) {
         csv.cell(c.done).cell(c.total).cell(c.done ? c.wall_s : kNaN).cell(c.done ? c.element_steps : kNaN);
         csv.cell(c.done && c.memory_mb > 0 ? c.memory_mb : kNaN).cell(t.error[l]);
         csv.cell(t.slips[s]).cell(std::string(fitting::to_string(t.quantities[q]))).cell(x.mean).cell(x.scatter).cell(x.se);
-        csv.cell(t.cells[t.reference][s][q].mean).cell(x.deviation).cell(x.relative).cell(x.z).cell(kNaN);
-        csv.cell(static_cast<int>(l) == t.reference ? std::string("reference") : std::string());
+        csv.cell(t.cells[t.reference][s][q].mean).cell(x.deviation).cell(x.relative).cell(x.se_deviation).cell(x.paired ? 1 : 0);
+        csv.cell(x.z).cell(x.z95).cell(kNaN);
+        std::string note = static_cast<int>(l) == t.reference ? "reference" : "";
+        if (x.n == 1) note += std::string(note.empty() ? "" : "; ") + "one bed: window error only";
+        csv.cell(note);
       }
   }
   for (const auto& p : t.paths)
     for (std::size_t s = 0; s < t.slips.size(); ++s)
       for (std::size_t q = 0; q < t.quantities.size(); ++q) {
         const Extrapolation& e = p.estimate[s][q];
-        csv.begin_row().cell("extrapolated (" + p.name + ")").cell("").cell(p.name == "presets" ? "size_scale" : p.name).cell(kNaN).cell(0.0);
+        csv.begin_row().cell("extrapolated (" + p.name + ")").cell("").cell(p.name == "presets" ? "size_scale" : p.name).cell(kNaN).cell(p.target);
         for (int k = 0; k < 6; ++k) csv.cell(kNaN);
         csv.cell(t.slips[s]).cell(std::string(fitting::to_string(t.quantities[q]))).cell(e.ok() ? e.value : kNaN).cell(kNaN).cell(kNaN);
-        csv.cell(t.cells[t.reference][s][q].mean).cell(kNaN).cell(kNaN).cell(kNaN).cell(e.ok() ? e.order : kNaN).cell(e.why);
+        csv.cell(t.cells[t.reference][s][q].mean);
+        for (int k = 0; k < 6; ++k) csv.cell(kNaN);
+        csv.cell(e.ok() ? e.order : kNaN).cell(e.why);
       }
   return csv.str();
 }
@@ -375,21 +437,29 @@ std::string converge_text(const ConvergeTable& t) {
   }
   for (std::size_t q = 0; q < t.quantities.size(); ++q) {
     s += "\n";
-    std::snprintf(line, sizeof line, "%-*s  %5s  %11s  %10s  %10s  %11s  %6s\n", static_cast<int>(w), short_name(t.quantities[q]),
-                  "slip", "mean", "scatter", "se", "deviation", "z");
+    std::snprintf(line, sizeof line, "%-*s  %5s  %11s  %10s  %10s  %11s  %10s  %6s  %5s\n", static_cast<int>(w), short_name(t.quantities[q]),
+                  "slip", "mean", "scatter", "se", "deviation", "its se", "z", "z95");
     s += line;
     for (std::size_t sl = 0; sl < t.slips.size(); ++sl)
       for (std::size_t l = 0; l < t.levels.size(); ++l) {
         const Cell& c = t.cells[l][sl][q];
-        std::snprintf(line, sizeof line, "%-*s  %5.2f  %11s  %10s  %10s  %11s  %6s\n", static_cast<int>(w), t.levels[l].name.c_str(),
-                      t.slips[sl], num(c.mean, "%.5g").c_str(), num(c.scatter, "%.3g").c_str(), num(c.se, "%.3g").c_str(),
-                      static_cast<int>(l) == t.reference ? "reference" : num(c.deviation, "%+.4g").c_str(),
-                      static_cast<int>(l) == t.reference ? "" : num(c.z, "%+.1f").c_str());
+        const bool ref = static_cast<int>(l) == t.reference;
+        const bool bias = !ref && std::isfinite(c.z) && std::fabs(c.z) > c.z95;
+        std::snprintf(line, sizeof line, "%-*s  %5.2f  %11s  %10s  %10s  %11s  %10s  %6s  %5s%s%s\n", static_cast<int>(w),
+                      t.levels[l].name.c_str(), t.slips[sl], num(c.mean, "%.5g").c_str(), num(c.scatter, "%.3g").c_str(),
+                      num(c.se, "%.3g").c_str(), ref ? "reference" : num(c.deviation, "%+.4g").c_str(),
+                      ref ? "" : num(c.se_deviation, "%.3g").c_str(), ref ? "" : num(c.z, "%+.1f").c_str(),
+                      ref ? "" : num(c.z95, "%.1f").c_str(), bias ? "  bias" : "", c.n == 1 ? "  (one bed: window error only)" : "");
         s += line;
       }
   }
+  s += "\n(its se: from the per-bed differences where both levels ran the same seeds; a deviation is a bias at 95 % when\n"
+       " |z| > z95, Student's t for its degrees of freedom)\n";
   for (const auto& p : t.paths) {
-    s += "\nRichardson along " + std::string(p.name == "presets" ? "the presets (h = size_scale)" : p.name) + ", levels";
+    s += "\nRichardson along " +
+         std::string(p.name == "presets" ? "the presets (h = size_scale to 1; a heuristic: every preset knob moves with it)"
+                                         : p.name + " (to h = " + num(p.target, "%g") + ")") +
+         ", levels";
     for (int m : p.levels) s += " " + t.levels[m].name + (m == p.levels.back() ? "" : ",");
     s += ":\n";
     for (std::size_t sl = 0; sl < t.slips.size(); ++sl)
@@ -418,7 +488,8 @@ std::string converge_json(const ConvergeTable& t) {
         const Cell& x = t.cells[l][s][q];
         j.begin_object().field("slip", t.slips[s]).field("quantity", fitting::to_string(t.quantities[q])).field("n", x.n);
         j.field("mean", x.mean).field("scatter_sd", x.scatter).field("se", x.se).field("deviation", x.deviation);
-        j.field("relative_deviation", x.relative).field("z", x.z).end_object();
+        j.field("relative_deviation", x.relative).field("se_deviation", x.se_deviation).field("paired", x.paired);
+        j.field("z", x.z).field("z95", x.z95).end_object();
       }
     j.end_array().end_object();
   }
@@ -427,7 +498,8 @@ std::string converge_json(const ConvergeTable& t) {
     for (std::size_t s = 0; s < t.slips.size(); ++s)
       for (std::size_t q = 0; q < t.quantities.size(); ++q) {
         const Extrapolation& e = p.estimate[s][q];
-        j.begin_object().field("path", p.name).field("slip", t.slips[s]).field("quantity", fitting::to_string(t.quantities[q]));
+        j.begin_object().field("path", p.name).field("target", p.target).field("slip", t.slips[s]);
+        j.field("quantity", fitting::to_string(t.quantities[q]));
         if (e.ok()) j.field("value", e.value).field("order", e.order);
         else j.field("why", e.why);
         j.end_object();

@@ -28,7 +28,7 @@ struct Level {
   std::string preset;  // the fidelity it runs at
   std::string knob;    // the varied key; empty for a preset level
   double value = 0;    // its value
-  double h = 0;        // position on its refinement path (0 = the converged limit); 0 when none
+  double h = 0, target = 0;  // position on its refinement path and the target's; h 0 when none
   Study study;         // the level's jobs
 };
 
@@ -38,27 +38,37 @@ struct Level {
 std::vector<Level> converge_ladder(const std::string& text, const std::string& source, const LadderSpec& spec,
                                    std::vector<std::string>* notes = nullptr);
 
-// Where a key's value sits on its refinement path, 0 being the limit the path converges to
-// (size_scale and dt_safety themselves, 1 / stiffness_scale, speed_scale, the root of
-// density_scale, 1 / travel); nullopt for keys without one.
-std::optional<double> refinement_h(const std::string& key, double value);
+// Where a key's value sits on its refinement path, and where on that path the scene it
+// approximates lies: size_scale (target 1, the seed's grains), 1 / stiffness_scale (target 1,
+// Table 2), speed_scale (target 1, 5 rpm), sqrt(density_scale) (target 1, the real density:
+// density s acts like a wheel sqrt(s) times faster), dt_safety (target 0, exact integration),
+// 1 / travel (target 0, the steady state); nullopt for keys without one.
+struct Refinement {
+  double h = 0, target = 0;
+};
+std::optional<Refinement> refinement(const std::string& key, double value);
 
-// Richardson extrapolation through the three points nearest h = 0 of f(h) = f0 + C h^p
-// (p from the three, any spacing). nullopt with the reason when the points do not converge
-// monotonically.
+// Richardson extrapolation through the three points nearest the target of f(h) = f0 + C h^p
+// (p from the three, any spacing), evaluated at the target. The estimate is refused, with the
+// reason, when the points do not converge monotonically, when the order is below 0.3 (no
+// clear convergence), when a level sits at the target already, or when the finest step is
+// within twice its standard error (se, optional, one per point).
 struct Extrapolation {
   double value = 0, order = 0;
   std::string why;  // set when there is no estimate
   bool ok() const { return why.empty(); }
 };
-Extrapolation richardson(std::vector<double> h, std::vector<double> f);
+Extrapolation richardson(std::vector<double> h, std::vector<double> f, double target = 0, std::vector<double> se = {});
+
+// The two-sided 95 % point of Student's t with dof degrees of freedom (dof < 1: the normal's).
+double t95(int dof);
 
 // The quantities `--quantities` names: dp (DP/W), torque (T/(W r)), sinkage, or the fit names.
 std::vector<fitting::Quantity> converge_quantities(const std::string& list);
 
 struct LevelCost {
   int done = 0, total = 0;
-  double wall_s = 0;         // mean wall time per finished job (its bed's build included), s
+  double wall_s = 0;         // mean wall time per finished job (building or waiting for its bed included), s
   double element_steps = 0;  // mean elements x steps per finished job
   double memory_mb = 0;      // largest engine memory of its jobs, MB
 };
@@ -66,7 +76,11 @@ struct LevelCost {
 struct Cell {        // one level, slip and quantity
   int n = 0;         // finished replicates
   double mean = 0, scatter = 0, se = 0;  // scatter: their sample sd (NaN for one); se of the mean
-  double deviation = 0, relative = 0, z = 0;  // from the reference; relative to its largest |mean|; in combined se
+  // From the reference: the deviation, relative to the reference's largest |mean| over the
+  // slips, its standard error (from the per-bed differences when both levels ran the same
+  // seeds, else combined), z = deviation / that, and the 95 % point z must pass to be a bias.
+  double deviation = 0, relative = 0, se_deviation = 0, z = 0, z95 = 0;
+  bool paired = false;
 };
 
 struct ConvergeTable {
@@ -79,6 +93,7 @@ struct ConvergeTable {
   std::vector<double> error;       // per level: RMS of the relative deviations (NaN if any cell is missing)
   struct Path {
     std::string name;              // "presets" or the varied key
+    double target = 0;             // where on the path the scene it approximates lies
     std::vector<int> levels;       // on the path, finest last
     std::vector<std::vector<Extrapolation>> estimate;  // [slip][quantity]
   };

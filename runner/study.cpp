@@ -196,12 +196,12 @@ std::vector<ParamDef> make_defs() {
   d.push_back(number("run", "dt_safety", "-", 0, true, 1, false,
                      "time step as a fraction of the critical one (above 1 the step would exceed it)",
                      [](W& w) -> double& { return w.bed.dt_safety; }));
-  d.push_back(neutral_at(number("run", "density_scale", "-", 1, false, 1e8, false,
-                                "grain and wheel inertia x this, gravity / this: forces stay, the step grows as its root "
-                                "(quasi-static flow only: see inertial_number)",
+  d.push_back(neutral_at(number("run", "density_scale", "-", 1, false, 1e4, false,
+                                "grain and wheel inertia x this, gravity / this: weights and elastic forces stay, the step "
+                                "grows as its root (quasi-static flow only: see inertial_number)",
                                 [](W& w) -> double& { return w.density_scale; }),
                          1.0));
-  d.push_back(neutral_at(number("run", "skin", "m", 0, false, 1, false,
+  d.push_back(neutral_at(number("run", "skin", "m", 0, false, 0.05, false,
                                 "Verlet skin of the contact search; 0 = 0.4 x the smallest disk radius",
                                 [](W& w) -> double& { return w.skin; }),
                          0.0));
@@ -358,7 +358,7 @@ class Parser {
 void normalise(WheelInputs& in) {
   static const WheelInputs defaults;
   if (in.test.slip >= 0) in.braking = false;
-  if (in.charge_scale == 0) in.coulomb = false, in.field = defaults.field, in.subsolar_angle = 0;
+  if (in.charge_scale == 0) in.coulomb = false, in.field = defaults.field, in.subsolar_angle = 0, in.charge_skip_ratio = 0;
   if (!in.coulomb) in.debye_length = defaults.debye_length, in.coulomb_cutoff = 0;
   if (!in.bed.templates.empty()) in.bed.shapes.clear();
   if (in.bed.shape_model == "disk") in.bed.shapes.clear(), in.bed.templates.clear();

@@ -68,6 +68,15 @@ double lowest_point(const WheelDef& w, double angle) {
   return lowest;
 }
 
+// Density scaling by s slows the dynamics by sqrt(s) in simulated time: the sinkage phase's
+// time limits stretch and its speed criterion shrinks by the same factor.
+void stretch_for_density(WheelTestSpec& s) {
+  const double k = std::sqrt(s.density_scale);
+  s.max_sink_time *= k;
+  s.check_time *= k;
+  s.speed_tolerance /= k;
+}
+
 }  // namespace
 
 MaterialDef WheelDef::default_material() {
@@ -108,8 +117,8 @@ void validate(const WheelTestSpec& s) {
        "slip = " + num(s.slip) + " must be within 0-1 (driving), or -1-0 (braking: pushed faster than it turns)");
   need(pos(s.omega), "omega = " + num(s.omega) + " rad/s must be > 0");
   need(pos(s.speed_scale), "speed_scale = " + num(s.speed_scale) + " must be > 0");
-  need(std::isfinite(s.density_scale) && s.density_scale >= 1,
-       "density_scale = " + num(s.density_scale) + " must be >= 1 (1 = the real density)");
+  need(std::isfinite(s.density_scale) && s.density_scale >= 1 && s.density_scale <= 1e4,
+       "density_scale = " + num(s.density_scale) + " must be within 1-1e4 (1 = the real density)");
   need(std::isfinite(s.skin) && s.skin >= 0, "skin = " + num(s.skin) + " m must be >= 0 (0 = 0.4 x the smallest radius)");
   need(pos(s.travel), "travel = " + num(s.travel) + " m must be > 0");
   need(s.window > 0 && s.window <= 1, "window = " + num(s.window) + " must be within (0, 1]");
@@ -129,6 +138,7 @@ double required_bed_length(const WheelTestSpec& s) {
 WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& bed_spec, Executor* ex)
     : spec_(spec), world_(World::load(bed.world)) {
   validate(spec_);
+  stretch_for_density(spec_);
   world_.set_executor(ex);
   const WheelDef& w = spec_.wheel;
   rim_radius_ = 0.5 * w.diameter;
@@ -154,7 +164,7 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& b
     world_.set_gravity(0, -g_soil / spec_.density_scale);
   }
   if (spec_.skin > 0) world_.set_skin(spec_.skin);
-  grain_d50_ = bed_spec.gsd.diameter_at(0.5) * bed_spec.size_scale;
+  grain_d50_ = bed_spec.gsd.diameter_at(0.5) * bed_spec.size_scale * bed_spec.grading_surface;  // the sheared top layer
   grain_density_ = bed_spec.grain.density * spec_.density_scale;
   const double g_load = spec_.load_gravity >= 0 ? spec_.load_gravity : g_soil;
   need(g_load > 0, "the wheel's load gravity is " + num(g_load) + " m/s^2: it must be > 0 (set load_gravity for a soil without gravity)");
@@ -162,7 +172,8 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& b
   load_per_m_ = result_.load / w.width;
   omega_ = -spec_.omega * spec_.speed_scale;  // clockwise: the wheel rolls toward +x
   const double r_out = w.outer_radius();
-  const double x_start = 2 * r_out;
+  // A bin longer than the test needs puts the extra soil evenly before and after the path.
+  const double x_start = 2 * r_out + 0.5 * std::max(0.0, bed_spec.length - required_bed_length(spec_));
   const double x_end = x_start + (1 - spec_.slip) * spec_.travel;
   need(x_end + 2 * r_out <= bed_spec.length * (1 + 1e-9),
        "the bed is " + num(bed_spec.length) + " m long; this test needs " + num(required_bed_length(spec_)) + " m");
@@ -239,6 +250,7 @@ World world_of_checkpoint(std::span<const std::uint8_t> bytes) {
 WheelTest::WheelTest(const WheelTestSpec& spec, const BedSpec& bed_spec, std::span<const std::uint8_t> checkpoint, Executor* ex)
     : spec_(spec), world_(world_of_checkpoint(checkpoint)) {
   validate(spec_);
+  stretch_for_density(spec_);
   world_.set_executor(ex);
   ByteReader r(checkpoint);
   r.at = 12;

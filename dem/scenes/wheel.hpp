@@ -55,9 +55,11 @@ struct WheelTestSpec {
   double speed_tolerance = 2e-3;  // ... and mean |vertical speed| below this, m/s
   double check_time = 0.01;       // s: the static criteria hold over blocks this long
   double max_sink_time = 2.0;     // s: give up the sinkage phase after this
-  // Density (inertia) scaling of grains and wheel for the whole test, with the soil's gravity
-  // divided by it: weights and forces stay, the step grows by sqrt(density_scale). Valid
-  // while the flow stays quasi-static: WheelResult::inertial_number says how far from it.
+  // Density (inertia) scaling of grains and wheel for the whole test, 1-1e4, with the soil's
+  // gravity divided by it: weights, elastic and friction forces stay, and so do the damping
+  // ratio and the restitution (the dashpots' force at a given speed grows as sqrt(s)); the step
+  // and the sinkage phase's times grow by sqrt(s). Valid while the flow stays quasi-static:
+  // WheelResult::inertial_number says how far from it.
   double density_scale = 1.0;
   double skin = 0.0;              // Verlet skin of the test, m (0 = the bed's: 0.4 x the smallest radius)
   int series_points = 400;        // downsampled time series length
@@ -112,8 +114,8 @@ struct WheelResult {
   // mechanical energy plus the dissipation misses that work, relative to the work.
   double drive_work = 0, drive_dissipated = 0, drive_energy_balance = 0;  // J, J, -
   // Checks of the speed knobs over the window: the inertial number I = gamma_dot d sqrt(rho / p)
-  // (gamma_dot = rim speed / lug height, or / rim radius for a smooth wheel; d the median
-  // diameter; rho the scaled density; p the load over B times the contact chord at the lug
+  // (gamma_dot = rim speed / lug height, or / rim radius for a smooth wheel, whatever the slip:
+  // an upper bound; d the median diameter at the surface; rho the scaled density; p the load over B times the contact chord at the lug
   // tips' sinkage), quasi-static below kQuasiStaticInertial; the contacts' mean and largest
   // overlap over the smaller radius, stiff enough below kOverlapLimit.
   double inertial_number = 0, overlap_mean = 0, overlap_max = 0;  // -, -, -

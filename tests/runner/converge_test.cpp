@@ -34,21 +34,41 @@ TEST(Converge, RichardsonRecoversTheLimitAndOrderOfAPowerLaw) {
   ASSERT_TRUE(e.ok()) << e.why;
   EXPECT_NEAR(e.order, 1.5, 1e-6);
   EXPECT_NEAR(e.value, 1.0, 1e-6);
-  // Only the three finest points count: a wild coarse one changes nothing.
+  // Toward a target other than 0: f = 5 + 3 (h - 1)^2 at h = 7, 4, 2.5 is 5 at h = 1.
+  e = richardson({7, 4, 2.5}, {5 + 3 * 36.0, 5 + 3 * 9.0, 5 + 3 * 2.25}, 1.0);
+  ASSERT_TRUE(e.ok()) << e.why;
+  EXPECT_NEAR(e.value, 5.0, 1e-9);
+  EXPECT_NEAR(e.order, 2.0, 1e-9);
+  // Only the three nearest the target count: a wild coarse one changes nothing.
   e = richardson({8, 4, 2, 1}, {-50, 33, 9, 3});
   ASSERT_TRUE(e.ok());
   EXPECT_NEAR(e.value, 1.0, 1e-9);
-  EXPECT_FALSE(richardson({4, 2, 1}, {3, 9, 1}).ok());  // changes direction
+  EXPECT_FALSE(richardson({4, 2, 1}, {3, 9, 1}).ok());    // changes direction
   EXPECT_FALSE(richardson({4, 2, 1}, {3.5, 3, 1}).ok());  // the finest step larger: diverging
   EXPECT_FALSE(richardson({4, 2}, {3, 1}).ok());
+  // A finest step within twice its standard error is noise, not convergence.
+  e = richardson({4, 2, 1}, {33, 9, 3}, 0, {1, 3, 3});  // 9 - 3 = 6 against 2 sqrt(3^2 + 3^2) = 8.5
+  EXPECT_NE(e.why.find("within twice its standard error"), std::string::npos) << e.why;
+  // The level at the target is the answer itself.
+  EXPECT_NE(richardson({4, 2, 1}, {33, 9, 3}, 1.0).why.find("sits at the target"), std::string::npos);
 }
 
-TEST(Converge, RefinementPathsPointAtTheirLimit) {
-  EXPECT_EQ(refinement_h("size_scale", 4).value(), 4);
-  EXPECT_EQ(refinement_h("stiffness_scale", 0.5).value(), 2);   // stiffer is finer
-  EXPECT_EQ(refinement_h("density_scale", 16).value(), 4);      // acts as a wheel 4x faster
-  EXPECT_EQ(refinement_h("travel", 0.2).value(), 5);
-  EXPECT_FALSE(refinement_h("friction", 0.3).has_value());
+TEST(Converge, StudentsTGuardsSmallSamples) {
+  EXPECT_DOUBLE_EQ(t95(1), 12.706);
+  EXPECT_DOUBLE_EQ(t95(2), 4.303);
+  EXPECT_DOUBLE_EQ(t95(0), 1.960);
+  EXPECT_LT(t95(100), t95(10));
+}
+
+TEST(Converge, RefinementPathsPointAtTheSceneTheyApproximate) {
+  EXPECT_EQ(refinement("size_scale", 4)->h, 4);
+  EXPECT_EQ(refinement("size_scale", 4)->target, 1);          // the seed's grains
+  EXPECT_EQ(refinement("stiffness_scale", 0.5)->h, 2);         // stiffer is finer, Table 2 at 1
+  EXPECT_EQ(refinement("density_scale", 16)->h, 4);            // acts as a wheel 4x faster ...
+  EXPECT_EQ(refinement("density_scale", 16)->target, 1);       // ... the real density at 1
+  EXPECT_EQ(refinement("travel", 0.2)->h, 5);
+  EXPECT_EQ(refinement("travel", 0.2)->target, 0);             // the steady state
+  EXPECT_FALSE(refinement("friction", 0.3).has_value());
 }
 
 TEST(Converge, TheLadderHoldsThePresetsAndOneKnobVariations) {
@@ -68,6 +88,7 @@ TEST(Converge, TheLadderHoldsThePresetsAndOneKnobVariations) {
   EXPECT_EQ(l[1].h, 2);
   EXPECT_DOUBLE_EQ(l[2].h, 2.5);
   EXPECT_EQ(l[4].h, 0);  // lugs: no refinement path
+  EXPECT_EQ(l[2].target, 1);
   for (const Level& x : l) EXPECT_EQ(x.study.jobs.size(), 2u * 3u) << x.name;
   EXPECT_NE(l[2].study.jobs[0].params.find("\"stiffness_scale\":0.4"), std::string::npos);
   EXPECT_NE(l[4].study.jobs[0].params.find("\"lugs\":12"), std::string::npos);

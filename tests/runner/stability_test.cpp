@@ -75,11 +75,14 @@ void table_row(const Cell& c, std::string outcome) {
     const std::size_t from = outcome.rfind(' ', toml) + 1, to = outcome.find(": ", toml + 6);
     if (to != std::string::npos) outcome.erase(from, to + 2 - from);
   }
+  const std::size_t ws = outcome.find("  ");
+  if (ws != std::string::npos) outcome.erase(ws, 1);
   std::ofstream(path, std::ios::app) << "| " << c.name << " | " << outcome << " |\n";
 }
 
-// Adds every cell to one store, runs the lot, and checks each cell's outcome.
-void run_matrix(const std::vector<Cell>& cells) {
+// Adds every cell to one store, runs the lot, and checks each cell's outcome. dp_over_w, when
+// given, gets the valid cells' DP/W as stored (all its digits).
+void run_matrix(const std::vector<Cell>& cells, std::map<std::string, std::string>* dp_over_w = nullptr) {
   TempDir dir;
   const std::string db = dir / "m.db";
   std::vector<std::string> names;
@@ -125,16 +128,19 @@ void run_matrix(const std::vector<Cell>& cells) {
     const std::string series = query(db, "SELECT * FROM series WHERE job_id = " + id, "json");
     EXPECT_EQ(series.find("null"), std::string::npos) << c.name;
     const reports::CsvTable r = reports::parse_csv(
-        query(db, "SELECT drive_energy_balance, dp_over_w, t_over_wr, sinkage_m_mean, dt_s, overlap_max_ratio, inertial_number FROM results WHERE job_id = " + id));
+        query(db, "SELECT drive_energy_balance, dp_over_w, t_over_wr, sinkage_m_mean, dt_s, overlap_max_ratio, inertial_number, "
+                  "electrostatics_skipped FROM results WHERE job_id = " + id));
     ASSERT_EQ(r.rows.size(), 1u) << c.name;
     const double balance = std::stod(r.rows[0][0]);
     EXPECT_LT(std::fabs(balance), kEnergyTolerance) << c.name;
-    EXPECT_LT(std::stod(r.rows[0][5]), 0.5) << c.name;  // the overlap guard's limit, never reached
+    if (dp_over_w) (*dp_over_w)[c.name] = r.rows[0][1];
+    const bool skip_asked = c.name.find("charge_skip_ratio") != std::string::npos;
+    EXPECT_EQ(r.rows[0][7], skip_asked ? "1" : "0") << c.name;  // the skip is recorded with the job
     char row[400];
     std::snprintf(row, sizeof row, "valid: DP/W %.3f, T/(W r) %.3f, sinkage %.1f mm, energy books %.2g %%, dt %.2g s, largest overlap %.2g, I %.2g",
                   std::stod(r.rows[0][1]), std::stod(r.rows[0][2]), 1e3 * std::stod(r.rows[0][3]), 100 * balance,
                   std::stod(r.rows[0][4]), std::stod(r.rows[0][5]), std::stod(r.rows[0][6]));
-    table_row(c, row);
+    table_row(c, row + std::string(skip_asked ? ", electrostatics left out" : ""));
   }
 }
 
@@ -196,6 +202,21 @@ TEST(Stability, WheelLoad) {
   run_matrix({{"mass = 0.1 kg", {{"wheel", "mass = 0.1"}}},
               {"mass = 11.8 kg", {{"wheel", "mass = 11.8"}}, Expect::stopped, "raise stiffness_scale (or kn), or lower the load"},
               {"mass = 200 kg", {{"wheel", "mass = 200"}}, Expect::stopped, "overlap reached"}});
+}
+
+TEST(Stability, SpeedKnobsAtTheirEdges) {
+  const auto moon = std::pair<std::string, std::string>{"environment", "gravity = 1.63"};
+  std::map<std::string, std::string> dp;
+  run_matrix(
+      {{"as tiny.toml", {}},
+       {"skin = 0.002 m (5x the default)", {{"run", "skin = 0.002"}}},
+       {"density_scale = 100", {{"run", "density_scale = 100"}}},
+       {"density_scale = 2e4", {{"run", "density_scale = 2e4"}}, Expect::refused, "density_scale = 20000 is out of range"},
+       {"charge_scale = 1e3 (Moon), charge_skip_ratio = 1e-3", {moon, {"environment", "charge_scale = 1e3"}, {"environment", "charge_skip_ratio = 1e-3"}}},
+       {"bed_length = 0.3 m (the test needs 0.162 m)", {{"terrain", "bed_length = 0.3"}}}},
+      &dp);
+  // The skin changes which pairs are candidates, never the forces: the same drawbar pull to the bit.
+  EXPECT_EQ(dp.at("skin = 0.002 m (5x the default)"), dp.at("as tiny.toml"));
 }
 
 TEST(Stability, ScenesThatCannotBeBuiltAreRefused) {

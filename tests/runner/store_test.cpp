@@ -51,7 +51,9 @@ std::string results_without_timings(const std::string& db) {
   return query(db,
                "SELECT j.identity, r.static_sinkage_m, r.static_vertical_N, r.drawbar_pull_N_mean, r.drawbar_pull_N_se, "
                "r.torque_Nm_mean, r.torque_Nm_sd, r.vertical_N_mean, r.sinkage_m_mean, r.lug_sinkage_m_se, r.dp_over_w, "
-               "r.t_over_wr, r.actual_slip, r.elements, r.sink_steps, r.drive_steps, r.bed_key FROM results r "
+               "r.t_over_wr, r.actual_slip, r.elements, r.sink_steps, r.drive_steps, r.bed_key, r.drive_work_J, "
+               "r.drive_energy_balance, r.inertial_number, r.overlap_mean_ratio, r.overlap_max_ratio, r.charge_ratio_estimate "
+               "FROM results r "
                "JOIN jobs j ON j.id = r.job_id ORDER BY j.identity") +
          query(db, "SELECT j.identity, s.* FROM series s JOIN jobs j ON j.id = s.job_id ORDER BY j.identity, s.idx") +
          query(db, "SELECT j.identity, s.idx, s.t_s, s.wheel_x_m, hex(s.element_data), hex(s.contact_data), hex(s.element_body), hex(s.contact_pairs) FROM snapshots s "
