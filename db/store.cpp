@@ -83,7 +83,7 @@ std::vector<Column> result_columns() {
       {"drive_steps", "INTEGER", "steps of the drive"},
       {"bed_key", "TEXT", "the settled bed (beds.key)"},
       {"bed_seconds", "REAL", "wall time building the bed (0 when it came from the store)"},
-      {"wall_seconds", "REAL", "wall time of the job's last attempt, s"},
+      {"wall_seconds", "REAL", "wall time of the job over its attempts (a resumed one counted from its checkpoint), s"},
       {"element_steps_per_s", "REAL", "throughput of the last attempt"},
       {"engine_version", "TEXT", "regolith version and physics version"},
   };
@@ -180,7 +180,8 @@ const std::vector<Table>& tables() {
         {"phase", "TEXT", "phase at the checkpoint"},
         {"progress", "REAL", "fraction done"},
         {"saved", "REAL", "unix time"},
-        {"state", "BLOB NOT NULL", "engine state"}},
+        {"state", "BLOB NOT NULL", "engine state"},
+        {"seconds", "REAL", "wall time the job has run up to it, all attempts, s", 6}},
        "",
        ""},
       {"beds",
@@ -570,22 +571,22 @@ bool owned(Connection& c, std::int64_t job, const std::string& token) {
 }  // namespace
 
 bool Store::save_checkpoint(std::int64_t job, const std::string& token, const std::vector<std::uint8_t>& state,
-                            const std::string& phase, double progress) {
+                            const std::string& phase, double progress, double seconds) {
   Transaction tx(*c_);
   if (!owned(*c_, job, token)) return false;
-  c_->prepare("INSERT OR REPLACE INTO checkpoints(job_id, phase, progress, saved, state) VALUES (?, ?, ?, ?, ?)")
-      .bind_all(job, phase, progress, now_seconds(), std::span<const std::uint8_t>(state))
+  c_->prepare("INSERT OR REPLACE INTO checkpoints(job_id, phase, progress, saved, state, seconds) VALUES (?, ?, ?, ?, ?, ?)")
+      .bind_all(job, phase, progress, now_seconds(), std::span<const std::uint8_t>(state), seconds)
       .run();
   c_->prepare("UPDATE jobs SET phase = ?, progress = ?, heartbeat = ? WHERE id = ?").bind_all(phase, progress, now_seconds(), job).run();
   tx.commit();
   return true;
 }
 
-std::optional<std::vector<std::uint8_t>> Store::checkpoint(std::int64_t job) {
-  Statement q = c_->prepare("SELECT state FROM checkpoints WHERE job_id = ?");
+std::optional<Store::Checkpoint> Store::checkpoint(std::int64_t job) {
+  Statement q = c_->prepare("SELECT state, coalesce(seconds, 0) FROM checkpoints WHERE job_id = ?");
   q.bind(1, job);
   if (!q.step()) return std::nullopt;
-  return q.blob(0);
+  return Checkpoint{q.blob(0), q.real(1)};
 }
 
 void Store::note_resume(std::int64_t job) { c_->prepare("UPDATE jobs SET resumes = resumes + 1 WHERE id = ?").bind(1, job).run(); }

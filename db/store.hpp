@@ -145,9 +145,14 @@ class Store {
   void heartbeat(const std::string& worker);
   // False when the claim is no longer current (the job was cancelled, or requeued after a
   // missed heartbeat and perhaps claimed again, even by another slot of this process).
+  // seconds: the wall time the job has run up to this checkpoint, over all its attempts.
   bool save_checkpoint(std::int64_t job, const std::string& token, const std::vector<std::uint8_t>& state,
-                       const std::string& phase, double progress);
-  std::optional<std::vector<std::uint8_t>> checkpoint(std::int64_t job);
+                       const std::string& phase, double progress, double seconds);
+  struct Checkpoint {
+    std::vector<std::uint8_t> state;
+    double seconds = 0;  // wall time run up to it (0 from stores that did not keep it)
+  };
+  std::optional<Checkpoint> checkpoint(std::int64_t job);
   void note_resume(std::int64_t job);
   void set_progress(std::int64_t job, const std::string& token, const std::string& phase, double progress);
   // Results, series and snapshots in one transaction; the checkpoint goes. False when the

@@ -318,15 +318,17 @@ class Slot {
       std::unique_ptr<dem::scenes::WheelTest> test;
       double bed_seconds = 0;
       std::string bed_key = dem::scenes::bed_key(setup.bed);
+      double before = 0;  // wall time of earlier attempts, up to the checkpoint this one resumes from
       if (c.has_checkpoint) {
-        std::optional<std::vector<std::uint8_t>> bytes;
+        std::optional<db::Store::Checkpoint> cp;
         {
           Timer t(store_seconds_);
-          bytes = store_.checkpoint(c.id);
+          cp = store_.checkpoint(c.id);
         }
-        if (bytes) {
+        if (cp) {
           try {
-            test = std::make_unique<dem::scenes::WheelTest>(setup.test, setup.bed, *bytes, &ex);
+            test = std::make_unique<dem::scenes::WheelTest>(setup.test, setup.bed, cp->state, &ex);
+            before = cp->seconds;
             store_.note_resume(c.id);
           } catch (const std::runtime_error& e) {
             note("job " + std::to_string(c.id) + ": its checkpoint is unreadable (" + e.what() + "); starting afresh");
@@ -349,7 +351,8 @@ class Slot {
         show(dem::scenes::to_string(test->phase()), test->progress(), rate);
         if (g_stop) {
           Timer t(store_seconds_);
-          store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress());
+          store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress(),
+                                 before + std::chrono::duration<double>(clock_type::now() - t0).count());
           store_.release(c.id, c.token);
           std::lock_guard lock(sh_.m);
           ++sh_.stopped;
@@ -357,7 +360,8 @@ class Slot {
         }
         if (std::chrono::duration<double>(now - last_checkpoint).count() >= sh_.opt->checkpoint_s) {
           Timer t(store_seconds_);
-          if (!store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress())) {
+          if (!store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress(),
+                                      before + std::chrono::duration<double>(clock_type::now() - t0).count())) {
             note("job " + std::to_string(c.id) + " was taken from this runner (cancelled, or requeued after a missed heartbeat)");
             return;
           }
@@ -369,7 +373,7 @@ class Slot {
         }
       }
       const dem::scenes::WheelResult& r = test->result();
-      const double wall = std::chrono::duration<double>(clock_type::now() - t0).count();
+      const double wall = before + std::chrono::duration<double>(clock_type::now() - t0).count();
       const double run_s = std::chrono::duration<double>(clock_type::now() - run_start).count();
       const double rate = run_s > 0 ? elements * static_cast<double>(steps) / run_s : 0;
       std::vector<db::SeriesRow> series;
@@ -391,7 +395,7 @@ class Slot {
       }
       std::lock_guard lock(sh_.m);
       if (stored) ++sh_.done;
-      sh_.job_seconds += wall;
+      sh_.job_seconds += wall - before;  // this process's share
     } catch (const Stopped&) {
       store_.release(c.id, c.token);
       std::lock_guard lock(sh_.m);

@@ -109,8 +109,9 @@ TEST(Store, QueueRunStopKillResumeToTheSameBits) {
   kill(pid, SIGINT);
   EXPECT_EQ(test_process::wait(pid), 130);
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs WHERE status = 'running'")), 0);
-  // A graceful stop costs no attempt.
+  // A graceful stop costs no attempt; its checkpoint keeps the wall time run so far.
   EXPECT_EQ(number(query(db, "SELECT coalesce(sum(attempts), 0) FROM jobs WHERE status = 'pending'")), 0);
+  EXPECT_EQ(number(query(db, "SELECT min(seconds) > 0 FROM checkpoints")), 1);
   pid = test_process::start(runner);
   ASSERT_TRUE(wait_for(db, "SELECT count(*) FROM jobs WHERE resumes > 0", 1, 60));
   ASSERT_TRUE(wait_for(db, "SELECT count(*) FROM checkpoints c JOIN jobs j ON j.id = c.job_id WHERE j.status = 'running'", 1, 60));
@@ -123,6 +124,8 @@ TEST(Store, QueueRunStopKillResumeToTheSameBits) {
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM results")), 6);
   EXPECT_GE(number(query(db, "SELECT sum(resumes) FROM jobs")), 2);
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM checkpoints")), 0);
+  // A resumed job's wall time holds its earlier attempts (at least one 0.3 s checkpoint interval).
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM results r JOIN jobs j ON j.id = r.job_id WHERE j.resumes > 0 AND r.wall_seconds < 0.3")), 0);
   EXPECT_EQ(results_without_timings(db), results_without_timings(ref));
 }
 
@@ -373,6 +376,7 @@ TEST(Store, OlderSchemaIsMigratedForward) {
            "ALTER TABLE results DROP COLUMN inertial_number; ALTER TABLE results DROP COLUMN overlap_mean_ratio; "
            "ALTER TABLE results DROP COLUMN overlap_max_ratio; ALTER TABLE results DROP COLUMN memory_bytes; "
            "ALTER TABLE results DROP COLUMN charge_ratio_estimate; ALTER TABLE results DROP COLUMN electrostatics_skipped; "
+           "ALTER TABLE checkpoints DROP COLUMN seconds; "
            "DELETE FROM schema_version; INSERT INTO schema_version VALUES (1)");
   }
   auto r = run("query \"SELECT 1\" --db " + db, true);
