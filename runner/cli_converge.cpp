@@ -27,20 +27,20 @@ struct ConvergeCommand {
   bool no_run = false;
 };
 
-// Error against cost, log-log: one point per level, the Pareto front through the levels no
-// cheaper level beats.
+// Error against cost (element-steps per job), log-log: one point per level, the Pareto front
+// through the levels no cheaper level beats.
 void pareto_plot(reports::OutputDir& out, const ConvergeTable& t) {
   reports::DataFile data;
   reports::Plot plot;
   plot.stem = "pareto";
   reports::Panel panel;
   panel.title = "error against cost (reference: " + t.levels[t.reference].name + ")";
-  panel.xlabel = "wall time per job, s";
+  panel.xlabel = "element-steps per job (the cost, free of the machine's load)";
   panel.ylabel = "RMS relative deviation from the reference";
   panel.logx = panel.logy = true;
   std::vector<std::pair<double, double>> pts;
   for (std::size_t l = 0; l < t.levels.size(); ++l) {
-    const double cost = t.cost[l].wall_s, err = t.error[l];
+    const double cost = t.cost[l].element_steps, err = t.error[l];
     if (static_cast<int>(l) == t.reference || !(cost > 0) || !(err > 0)) continue;
     const int idx = data.block(t.levels[l].name, {{cost, err}});
     panel.layers.push_back({reports::Layer::Style::points, idx, "1:2", t.levels[l].name, static_cast<int>(l), 1});

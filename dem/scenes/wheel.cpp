@@ -172,8 +172,8 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& b
   load_per_m_ = result_.load / w.width;
   omega_ = -spec_.omega * spec_.speed_scale;  // clockwise: the wheel rolls toward +x
   const double r_out = w.outer_radius();
-  // A bin longer than the test needs puts the extra soil evenly before and after the path.
-  const double x_start = 2 * r_out + 0.5 * std::max(0.0, bed_spec.length - required_bed_length(spec_));
+  // The path starts one outer diameter from the left wall; a longer bin adds soil after it.
+  const double x_start = 2 * r_out;
   const double x_end = x_start + (1 - spec_.slip) * spec_.travel;
   need(x_end + 2 * r_out <= bed_spec.length * (1 + 1e-9),
        "the bed is " + num(bed_spec.length) + " m long; this test needs " + num(required_bed_length(spec_)) + " m");
