@@ -84,7 +84,6 @@ void run_converge(const ConvergeCommand& c) {
   const std::vector<std::uint8_t> bytes = read_file(c.file);
   const std::string text(bytes.begin(), bytes.end());
   const Study base = parse_study(text, c.file);  // the file's own errors, with its line numbers
-  (void)base;
   std::vector<std::string> notes;
   std::vector<Level> levels = converge_ladder(text, c.file, spec, &notes);
   for (const std::string& n : notes) std::fprintf(stderr, "converge: %s\n", n.c_str());
