@@ -77,30 +77,22 @@ WheelSetup resolve(WheelInputs in) {
   dem::validate(s.bed.charge);
   if (s.bed.charge.enabled()) {
     // The smallest grain feels the largest ratio (the force grows as R, the weight as R^3),
-    // at the smaller of the two gravities it meets.
-    const double r = 0.5 * s.bed.gsd.dmin() * s.bed.size_scale * std::min(s.bed.grading_surface, s.bed.grading_bottom);
-    const double weight = dem::spherical_weight(r, s.bed.grain.density, std::min(in.gravity, in.bed_gravity));
-    double f = std::fabs(dem::electrostatic_force(s.bed.charge, r));
-    if (s.bed.charge.coulomb) {
-      const double q = dem::grain_charge(s.bed.charge, r);
-      f += dem::screened_coulomb_force(q, q, 2 * r, s.bed.charge.debye_length);
-    }
-    s.charge_ratio_estimate = f / weight;
-    if (!(in.charge_skip_ratio >= 0)) throw std::invalid_argument("charge_skip_ratio = " + num(in.charge_skip_ratio) + " must be >= 0");
-    s.electrostatics_skipped = s.charge_ratio_estimate < in.charge_skip_ratio;
-  }
-  if (s.bed.charge.enabled() && s.bed.charge.coulomb && !s.electrostatics_skipped) {
-    // The repulsion of two touching grains of the smallest size (Q grows as R, so the force at
-    // contact does not depend on R; per metre of slice it grows as 1/R): the contacts carry it
-    // at an overlap of F / kn. Far past the rigid-grain limit the repulsion, not the contacts,
-    // sets the dynamics, and the step chosen from the contacts does not resolve it.
+    // at the smaller of the two gravities it meets; with coulomb, add a touching twin's push.
     const double r = 0.5 * s.bed.gsd.dmin() * s.bed.size_scale * std::min(s.bed.grading_surface, s.bed.grading_bottom);
     const double q = dem::grain_charge(s.bed.charge, r);
-    const double to_slice = s.bed.mass_model == dem::MassModel::sphere ? 1.0 : 3 / (4 * r);
-    const double f = dem::screened_coulomb_force(q, q, 2 * r, s.bed.charge.debye_length) * to_slice;
+    const double repulsion = s.bed.charge.coulomb ? dem::screened_coulomb_force(q, q, 2 * r, s.bed.charge.debye_length) : 0.0;
+    const double weight = dem::spherical_weight(r, s.bed.grain.density, std::min(in.gravity, in.bed_gravity));
+    s.charge_ratio_estimate = (std::fabs(dem::electrostatic_force(s.bed.charge, r)) + repulsion) / weight;
+    if (!(in.charge_skip_ratio >= 0)) throw std::invalid_argument("charge_skip_ratio = " + num(in.charge_skip_ratio) + " must be >= 0");
+    s.electrostatics_skipped = s.charge_ratio_estimate < in.charge_skip_ratio;
+    // That repulsion (Q grows as R, so at contact it does not depend on R; per metre of slice it
+    // grows as 1/R) is carried by the contacts at an overlap of F / kn. Far past the rigid-grain
+    // limit the repulsion, not the contacts, sets the dynamics, and the step chosen from the
+    // contacts does not resolve it.
+    const double f = repulsion * (s.bed.mass_model == dem::MassModel::sphere ? 1.0 : 3 / (4 * r));
     const double overlap = f / (s.bed.grain.kn * r);
     constexpr double kCoulombOverlapLimit = 0.05;
-    if (overlap > kCoulombOverlapLimit)
+    if (!s.electrostatics_skipped && overlap > kCoulombOverlapLimit)
       throw std::invalid_argument(
           "charge_scale = " + num(in.charge_scale) + " with coulomb = true: two of the smallest grains (" + num(2e3 * r) +
           " mm) touching repel with " + num(f) + " N per metre of slice, which their contacts (kn = " + num(s.bed.grain.kn) +
