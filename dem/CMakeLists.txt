@@ -15,6 +15,7 @@ add_library(regolith_dem STATIC
   scenes/charging.cpp
   scenes/steady_stats.cpp
   scenes/wheel.cpp
+  scenes/biaxial.cpp
 )
 target_include_directories(regolith_dem PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(regolith_dem PUBLIC Eigen3::Eigen)

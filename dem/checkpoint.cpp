@@ -14,7 +14,7 @@ namespace dem {
 namespace {
 
 constexpr char kMagic[8] = {'R', 'G', 'L', 'T', 'H', 'C', 'K', 'P'};
-constexpr std::uint32_t kFormat = 1;
+constexpr std::uint32_t kFormat = 2;  // 2: bonds
 
 void put_material(ByteWriter& w, const MaterialDef& m) {
   w.str(m.name);
@@ -42,7 +42,7 @@ MaterialDef get_material(ByteReader& r) {
 // the file (or the state hash).
 void put_def(ByteWriter& w, const WorldDef& d) {
   for (double v : {d.xmin, d.ymin, d.xmax, d.ymax, d.gx, d.gy, d.dt_safety, d.dt, d.skin, d.max_overlap_ratio,
-                   d.energy_tolerance})
+                   d.energy_tolerance, d.bond_safety})
     w.pod(v);
   w.pod<std::uint8_t>(d.mass_model == MassModel::disk ? 0 : 1);
   w.pod<std::uint8_t>(d.check_energy);
@@ -52,7 +52,7 @@ void put_def(ByteWriter& w, const WorldDef& d) {
 WorldDef get_def(ByteReader& r) {
   WorldDef d;
   for (double* v : {&d.xmin, &d.ymin, &d.xmax, &d.ymax, &d.gx, &d.gy, &d.dt_safety, &d.dt, &d.skin,
-                    &d.max_overlap_ratio, &d.energy_tolerance})
+                    &d.max_overlap_ratio, &d.energy_tolerance, &d.bond_safety})
     *v = r.pod<double>();
   const auto model = r.pod<std::uint8_t>();
   if (model > 1) ByteReader::fail("mass model " + std::to_string(model));
@@ -86,7 +86,8 @@ PairParams get_pair(ByteReader& r) {
   X(ex_yref_) X(ex_body_) X(ex_mat_) X(cp_lax_) X(cp_lay_) X(cp_lbx_) X(cp_lby_) X(cp_ax_) X(cp_ay_) X(cp_bx_) \
   X(cp_by_) X(cp_refx_) X(cp_refy_) X(cp_r_) X(cp_body_) X(cp_mat_) X(ct_a_) X(ct_b_) X(ct_pair_)             \
   X(ct_sqrt_meff_) X(ct_spring_) X(ct_roll_) X(ct_out_)                                                          \
-  X(bref_begin_) X(bref_)
+  X(bref_begin_) X(bref_) X(bond_a_) X(bond_b_) X(bond_k_) X(bond_zeta_) X(bond_c_) X(bond_rest_) X(bond_fx_)   \
+  X(bond_fy_) X(bsub_) X(excl_a_) X(excl_b_)
 
 std::vector<std::uint8_t> World::save() const {
   ByteWriter w;
@@ -112,8 +113,9 @@ std::vector<std::uint8_t> World::save() const {
     for (double v : {d.target, d.gain, d.max_speed}) w.pod(v);
   }
   w.pod<std::uint64_t>(n_dd_);
-  for (bool b : {prepared_, balance_started_, forces_valid_, need_rebuild_, rolling_on_}) w.pod<std::uint8_t>(b);
-  for (double v : {dt_, dt_crit_, skin_, growth_, time_, energy_offset_, energy_floor_, energy_min_}) w.pod(v);
+  for (bool b : {prepared_, balance_started_, forces_valid_, need_rebuild_, rolling_on_, damped_bonds_}) w.pod<std::uint8_t>(b);
+  for (double v : {dt_, dt_crit_, skin_, growth_, time_, energy_offset_, energy_floor_, energy_min_, bond_elastic_}) w.pod(v);
+  w.pod<std::int32_t>(substeps_);
   w.pod(energy_);
   w.pod(counters_);
   w.pod<std::uint8_t>(static_cast<std::uint8_t>(status_.reason));
@@ -155,9 +157,12 @@ World World::load(std::span<const std::uint8_t> bytes) {
     w.servos_.push_back({b, d});
   }
   w.n_dd_ = r.pod<std::uint64_t>();
-  for (bool* b : {&w.prepared_, &w.balance_started_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_}) *b = r.flag();
-  for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_, &w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_min_})
+  for (bool* b : {&w.prepared_, &w.balance_started_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_, &w.damped_bonds_})
+    *b = r.flag();
+  for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_, &w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_min_,
+                    &w.bond_elastic_})
     *v = r.pod<double>();
+  w.substeps_ = r.pod<std::int32_t>();
   w.energy_ = r.pod<Energy>();
   w.counters_ = r.pod<StepCounters>();
   const auto reason = r.pod<std::uint8_t>();
@@ -198,7 +203,16 @@ World World::load(std::span<const std::uint8_t> bytes) {
   }
   ok = ok && static_cast<std::uint8_t>(w.status_.reason) <= static_cast<std::uint8_t>(StopReason::energy_growth);
   ok = ok && static_cast<int>(w.def_.mass_model) <= 1;
+  const std::size_t nbond = w.bond_a_.size();
+  for (const auto* v : {&w.bond_k_, &w.bond_zeta_, &w.bond_c_, &w.bond_rest_}) ok = ok && v->size() == nbond;
+  ok = ok && w.bond_b_.size() == nbond && w.substeps_ >= 1;
+  ok = ok && (nbond == 0 ? w.bsub_.empty() && w.bond_fx_.empty() && w.bond_fy_.empty()
+                         : w.bsub_.size() == nb && w.bond_fx_.size() == nb && w.bond_fy_.size() == nb);
+  for (std::size_t k = 0; ok && k < nbond; ++k) ok = w.bond_a_[k] < nb && w.bond_b_[k] < nb;
+  ok = ok && w.excl_a_.size() == w.excl_b_.size();
+  for (std::size_t k = 0; ok && k < w.excl_a_.size(); ++k) ok = w.excl_a_[k] < nb && w.excl_b_[k] < nb;
   if (!ok) ByteReader::fail("inconsistent array sizes or indices");
+  w.index_bonds();
   if (r.at != bytes.size()) ByteReader::fail(std::to_string(bytes.size() - r.at) + " trailing bytes");
   return w;
 }

@@ -89,7 +89,7 @@ void World::rebuild() {
         const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x);
         for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
           const std::uint32_t j = cell_items_[k];
-          if (j <= i || ex_body_[j] == bi) continue;
+          if (j <= i || ex_body_[j] == bi || bonded(bi, ex_body_[j])) continue;
           const double dx = ex_x_[j] - xi, dy = ex_y_[j] - yi, reach = ri + ex_r_[j];
           if (dx * dx + dy * dy < reach * reach) emit(j);
         }
@@ -122,7 +122,7 @@ void World::rebuild() {
         const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x);
         for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
           const std::uint32_t e = cell_items_[q];
-          if (ex_body_[e] == cp_body_[k]) continue;
+          if (ex_body_[e] == cp_body_[k] || bonded(ex_body_[e], cp_body_[k])) continue;
           const double lim = ex_r_[e] + cp_r_[k] + skin_;
           if (segment_dist2(ex_x_[e], ex_y_[e], cp_ax_[k], cp_ay_[k], cp_bx_[k], cp_by_[k]) < lim * lim)
             caps.push_back({e, static_cast<std::uint32_t>(k)});
@@ -238,7 +238,7 @@ std::vector<std::pair<int, int>> World::brute_force_pairs() const {
   const std::size_t ne = ex_x_.size();
   for (std::size_t i = 0; i < ne; ++i)
     for (std::size_t j = i + 1; j < ne; ++j) {
-      if (ex_body_[i] == ex_body_[j]) continue;
+      if (ex_body_[i] == ex_body_[j] || bonded(ex_body_[i], ex_body_[j])) continue;
       const double dx = ex_x_[j] - ex_x_[i], dy = ex_y_[j] - ex_y_[i], reach = ex_r_[i] + ex_r_[j] + skin_;
       if (dx * dx + dy * dy < reach * reach) out.push_back({static_cast<int>(i), static_cast<int>(j)});
     }

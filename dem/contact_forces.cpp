@@ -196,7 +196,7 @@ void World::compute_forces(bool update_history) {
     sum_ratio += a.sum_ratio;
     touching += a.touching;
   }
-  energy_.elastic = elastic;
+  energy_.elastic = elastic + bond_elastic_;
   if (update_history) {
     energy_.dissipated_damping += damp;
     energy_.dissipated_friction += fric;

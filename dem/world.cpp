@@ -44,6 +44,7 @@ World::World(const WorldDef& def, MaterialTable materials) : def_(def), material
     bad("dt_safety = " + fmt(def.dt_safety) + " must be > 0 (and <= 1 to be accepted)");
   if (!(def.dt >= 0) || !finite(def.dt)) bad("dt = " + fmt(def.dt) + " s must be >= 0 (0 = from dt_safety)");
   if (!(def.skin >= 0) || !finite(def.skin)) bad("skin = " + fmt(def.skin) + " m must be >= 0");
+  if (!(def.bond_safety > 0 && def.bond_safety < 1)) bad("bond_safety = " + fmt(def.bond_safety) + " must be within (0, 1)");
   if (!(def.max_overlap_ratio > 0)) bad("max_overlap_ratio = " + fmt(def.max_overlap_ratio) + " must be > 0");
   if (materials_.size() == 0) bad("the material table is empty: add at least one material");
   belem_.push_back(0);
@@ -125,6 +126,13 @@ int World::add_body(const BodyDef& def) {
     bey_.push_back(def.fy);
   }
   bfix_.push_back(def.fix);
+  if (!bsub_.empty()) {  // a body added after the first bond starts unbonded
+    bond_fx_.push_back(0);
+    bond_fy_.push_back(0);
+    bsub_.push_back(0);
+  }
+  if (!partner_begin_.empty()) partner_begin_.push_back(partner_begin_.back());
+  if (!bref_begin_.empty()) bref_begin_.push_back(bref_begin_.back());  // no contacts yet: a checkpoint stays whole
   for (const DiskDef& d : def.disks) {
     ex_x_.push_back(d.x);
     ex_y_.push_back(d.y);
@@ -169,6 +177,139 @@ int World::add_wall(double ax, double ay, double bx, double by, int material, do
   def.vy = vy;
   def.fix = kFixAll | kNoGravity;
   return add_body(def);
+}
+
+int World::add_bond(int body_a, int body_b, double stiffness, double damping_ratio) {
+  const int n = body_count();
+  if (body_a < 0 || body_a >= n || body_b < 0 || body_b >= n || body_a == body_b)
+    bad("bond between bodies " + std::to_string(body_a) + " and " + std::to_string(body_b) +
+        ": need two different bodies among 0.." + std::to_string(n - 1));
+  if (!(stiffness > 0) || !finite(stiffness)) bad("bond stiffness = " + fmt(stiffness) + " N/m per m must be > 0");
+  if (!(damping_ratio >= 0 && damping_ratio < 1)) bad("bond damping ratio = " + fmt(damping_ratio) + " must be within [0, 1)");
+  const auto a = static_cast<std::size_t>(body_a), b = static_cast<std::size_t>(body_b);
+  const double rest = std::hypot(bx_[b] - bx_[a], by_[b] - by_[a]);
+  if (!(rest > 0)) bad("bond between bodies " + std::to_string(body_a) + " and " + std::to_string(body_b) + ": their reference points coincide");
+  if (bond_fx_.empty()) bond_fx_.assign(bx_.size(), 0.0), bond_fy_.assign(bx_.size(), 0.0), bsub_.assign(bx_.size(), 0);
+  bond_a_.push_back(static_cast<std::uint32_t>(a));
+  bond_b_.push_back(static_cast<std::uint32_t>(b));
+  bond_k_.push_back(stiffness);
+  bond_zeta_.push_back(damping_ratio);
+  bond_c_.push_back(0.0);  // from the masses in compute_dt()
+  bond_rest_.push_back(rest);
+  bsub_[a] = bsub_[b] = 1;
+  index_bonds();
+  need_rebuild_ = true;  // the two bodies' contact, if any, goes
+  prepared_ = false;     // substeps and dashpots follow from the bonds
+  return bond_count() - 1;
+}
+
+void World::exclude_contact(int body_a, int body_b) {
+  const int n = body_count();
+  if (body_a < 0 || body_a >= n || body_b < 0 || body_b >= n || body_a == body_b)
+    bad("contact exclusion between bodies " + std::to_string(body_a) + " and " + std::to_string(body_b) +
+        ": need two different bodies among 0.." + std::to_string(n - 1));
+  excl_a_.push_back(static_cast<std::uint32_t>(body_a));
+  excl_b_.push_back(static_cast<std::uint32_t>(body_b));
+  index_bonds();
+  need_rebuild_ = true;
+}
+
+void World::index_bonds() {
+  const std::size_t nb = bx_.size();
+  // Bodies added after the first bond join the per-body arrays unbonded.
+  if (!bond_a_.empty()) bond_fx_.resize(nb, 0.0), bond_fy_.resize(nb, 0.0), bsub_.resize(nb, 0);
+  sub_bodies_.clear();
+  for (std::size_t b = 0; b < bsub_.size(); ++b)
+    if (bsub_[b]) sub_bodies_.push_back(static_cast<std::uint32_t>(b));
+  const bool none = bond_a_.empty() && excl_a_.empty();
+  partner_begin_.assign(none ? 0 : nb + 1, 0);
+  if (none) return partner_.clear();
+  const auto each_pair = [&](auto&& f) {
+    for (std::size_t k = 0; k < bond_a_.size(); ++k) f(bond_a_[k], bond_b_[k]);
+    for (std::size_t k = 0; k < excl_a_.size(); ++k) f(excl_a_[k], excl_b_[k]);
+  };
+  each_pair([&](std::uint32_t a, std::uint32_t b) { ++partner_begin_[a + 1], ++partner_begin_[b + 1]; });
+  for (std::size_t b = 0; b < nb; ++b) partner_begin_[b + 1] += partner_begin_[b];
+  partner_.assign(partner_begin_.back(), 0);
+  std::vector<std::uint32_t> fill(partner_begin_.begin(), partner_begin_.end() - 1);
+  each_pair([&](std::uint32_t a, std::uint32_t b) { partner_[fill[a]++] = b, partner_[fill[b]++] = a; });
+}
+
+std::vector<double> World::bond_strains() const {
+  std::vector<double> out;
+  for (std::size_t k = 0; k < bond_a_.size(); ++k)
+    out.push_back(std::hypot(bx_[bond_b_[k]] - bx_[bond_a_[k]], by_[bond_b_[k]] - by_[bond_a_[k]]) / bond_rest_[k] - 1.0);
+  return out;
+}
+
+// Bond forces on every bonded body from the positions and velocities now, in bond order.
+// Sets bond_elastic_.
+void World::bond_forces() {
+  std::fill(bond_fx_.begin(), bond_fx_.end(), 0.0);
+  std::fill(bond_fy_.begin(), bond_fy_.end(), 0.0);
+  double elastic = 0;
+  for (std::size_t k = 0; k < bond_a_.size(); ++k) {
+    const std::uint32_t a = bond_a_[k], b = bond_b_[k];
+    const double dx = bx_[b] - bx_[a], dy = by_[b] - by_[a], d = std::hypot(dx, dy);
+    const double nx = d > 0 ? dx / d : 1.0, ny = d > 0 ? dy / d : 0.0;
+    const double stretch = d - bond_rest_[k];
+    const double vn = (bvx_[b] - bvx_[a]) * nx + (bvy_[b] - bvy_[a]) * ny;  // rate of stretch
+    const double f = bond_k_[k] * stretch + bond_c_[k] * vn;               // tension > 0 pulls a toward b
+    bond_fx_[a] += f * nx, bond_fy_[a] += f * ny;
+    bond_fx_[b] -= f * nx, bond_fy_[b] -= f * ny;
+    elastic += 0.5 * bond_k_[k] * stretch * stretch;
+  }
+  bond_elastic_ = elastic;
+}
+
+// The bonded bodies' share of a step: half a kick of their slow forces (contacts, gravity,
+// body forces) as in velocity Verlet, then substeps of velocity Verlet under the bond
+// forces alone that carry them through the whole step; the second slow half-kick comes with
+// everyone else's in gather(). In body order on the calling thread, so any thread count
+// gives the same bits.
+void World::step_bonded(double& fixed_work) {
+  const double h = 0.5 * dt_, gx = def_.gx, gy = def_.gy;
+  const double ds = dt_ / substeps_, hs = 0.5 * ds;
+  for (std::uint32_t b : sub_bodies_) {
+    const std::uint8_t f = bfix_[b];
+    const double gm = (f & kNoGravity) ? 0.0 : bm_[b];
+    const double fx = bfx_[b] + gm * gx + (bex_.empty() ? 0.0 : bex_[b]);
+    const double fy = bfy_[b] + gm * gy + (bey_.empty() ? 0.0 : bey_[b]);
+    if (f & kFixVx) fixed_work -= h * bfx_[b] * bvx_[b]; else bvx_[b] += h * fx * binv_m_[b];
+    if (f & kFixVy) fixed_work -= h * bfy_[b] * bvy_[b]; else bvy_[b] += h * fy * binv_m_[b];
+    if (f & kFixOmega) fixed_work -= h * btq_[b] * bw_[b]; else bw_[b] += h * btq_[b] * binv_i_[b];
+  }
+  const auto kick = [&] {
+    for (std::uint32_t b : sub_bodies_) {
+      const std::uint8_t f = bfix_[b];
+      if (f & kFixVx) fixed_work -= hs * bond_fx_[b] * bvx_[b]; else bvx_[b] += hs * bond_fx_[b] * binv_m_[b];
+      if (f & kFixVy) fixed_work -= hs * bond_fy_[b] * bvy_[b]; else bvy_[b] += hs * bond_fy_[b] * binv_m_[b];
+    }
+  };
+  // What the dashpots took is what the substeps lost: the bonded bodies' kinetic energy plus
+  // the bonds' elastic energy before less after, plus the work put in on prescribed axes
+  // (exact bookkeeping; a quadrature of c v^2 misses it by the order of omega ds).
+  const auto inner_energy = [&] {
+    double e = bond_elastic_;
+    for (std::uint32_t b : sub_bodies_) {
+      if (!(bfix_[b] & kFixVx)) e += 0.5 * bm_[b] * bvx_[b] * bvx_[b];
+      if (!(bfix_[b] & kFixVy)) e += 0.5 * bm_[b] * bvy_[b] * bvy_[b];
+    }
+    return e;
+  };
+  const double e_before = inner_energy(), work_before = fixed_work;
+  for (int s = 0; s < substeps_; ++s) {
+    kick();
+    for (std::uint32_t b : sub_bodies_) {
+      bx_[b] += ds * bvx_[b];
+      by_[b] += ds * bvy_[b];
+      ba_[b] += ds * bw_[b];
+    }
+    bond_forces();
+    kick();
+  }
+  const double dissipated = damped_bonds_ ? e_before - inner_energy() + (fixed_work - work_before) : 0.0;
+  energy_.dissipated_damping += dissipated;
 }
 
 namespace {
@@ -355,6 +496,8 @@ std::size_t World::memory_bytes() const {
   add(cp_lax_, cp_lay_, cp_lbx_, cp_lby_, cp_ax_, cp_ay_, cp_bx_, cp_by_, cp_refx_, cp_refy_, cp_r_, cp_body_, cp_mat_);
   add(ct_a_, ct_b_, ct_pair_, ct_sqrt_meff_, ct_spring_, ct_roll_, ct_out_, bref_begin_, bref_);
   add(old_a_, old_b_, count_, old_spring_, old_roll_, cell_start_, cell_items_, partial_, pair_consts_);
+  add(bond_a_, bond_b_, bond_k_, bond_zeta_, bond_c_, bond_rest_, bond_fx_, bond_fy_, bsub_, sub_bodies_, excl_a_, excl_b_,
+      partner_begin_, partner_);
   return n + sizeof(*this);
 }
 
@@ -382,6 +525,28 @@ void World::rebase_energy(double before) {
 void World::compute_dt() {
   dt_crit_ = critical_step();
   dt_ = chosen_step(dt_crit_);
+  // Bonds: dashpots from the masses, and the substeps. A body held by bonds of total
+  // stiffness K has its fastest mode below omega = sqrt(2 K / m) (Gershgorin's bound; equal
+  // for the zigzag mode of a chain of equal masses); velocity Verlet is stable below
+  // omega ds = 2, narrowed by sqrt(1 + zeta^2) - zeta for the dashpot, and the substep is
+  // bond_safety of that.
+  substeps_ = 1;
+  damped_bonds_ = false;
+  if (bond_a_.empty()) return;
+  std::vector<double> ksum(bx_.size(), 0.0), zmax(bx_.size(), 0.0);
+  for (std::size_t k = 0; k < bond_a_.size(); ++k) {
+    const std::uint32_t a = bond_a_[k], b = bond_b_[k];
+    const double inv = binv_m_[a] + binv_m_[b];
+    bond_c_[k] = inv > 0 ? damping_coefficient(bond_zeta_[k], 1.0 / inv, bond_k_[k]) : 0.0;
+    damped_bonds_ |= bond_c_[k] > 0;
+    for (std::uint32_t q : {a, b}) ksum[q] += bond_k_[k], zmax[q] = std::max(zmax[q], bond_zeta_[k]);
+  }
+  double crit = std::numeric_limits<double>::infinity();
+  for (std::uint32_t b : sub_bodies_)
+    if (binv_m_[b] > 0 && ksum[b] > 0)
+      crit = std::min(crit, 2.0 * (std::sqrt(1.0 + zmax[b] * zmax[b]) - zmax[b]) * std::sqrt(bm_[b] / (2.0 * ksum[b])));
+  const double sub = def_.bond_safety * crit;
+  if (std::isfinite(sub) && sub < dt_) substeps_ = static_cast<int>(std::ceil(dt_ / sub));
 }
 
 double World::critical_step() const {
@@ -475,8 +640,12 @@ void World::prepare() {
   for (const PairParams& p : materials_.pairs()) rolling_on_ |= p.rolling != RollingModel::none && p.rolling_friction > 0;
   const bool first = !balance_started_;
   need_rebuild_ = true;
+  index_bonds();
   rebuild();
-  if (!forces_valid_) compute_forces(false), gather(false);
+  if (!forces_valid_) {
+    if (!bond_a_.empty()) bond_forces();
+    compute_forces(false), gather(false);
+  }
   prepared_ = true;
   const double e = mechanical_energy_now();
   if (first) {
@@ -521,6 +690,7 @@ Status World::step() {
   }
   double work = 0;
   bool ok = true;
+  if (!sub_bodies_.empty()) step_bonded(work);
   integrate_first_half(work, ok);
   if (!ok) return trip(StopReason::non_finite, "a body's position or velocity is not finite at step " +
                                                    std::to_string(counters_.steps + 1));
@@ -598,10 +768,15 @@ void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
   const BodyArrays B{bx_.data(), by_.data(), ba_.data(), bvx_.data(), bvy_.data(), bw_.data(), bfx_.data(),
                      bfy_.data(), btq_.data(), bm_.data(), bi_.data(), binv_m_.data(), binv_i_.data(),
                      bex_.empty() ? nullptr : bex_.data(), bey_.empty() ? nullptr : bey_.data(), bfix_.data()};
+  const std::uint8_t* __restrict sub = bsub_.empty() ? nullptr : bsub_.data();
   for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) {
     double work = 0;
     bool finite = true;
     for (std::size_t b = b0; b < b1; ++b) {
+      if (sub && sub[b]) {  // moved by step_bonded()
+        finite &= std::isfinite(B.x[b] + B.y[b] + B.a[b] + B.vx[b] + B.vy[b] + B.w[b]);
+        continue;
+      }
       const std::uint8_t f = B.fix[b];
       const double gm = (f & kNoGravity) ? 0.0 : B.m[b];
       const double fx = B.fx[b] + gm * gx + (B.ex ? B.ex[b] : 0.0);

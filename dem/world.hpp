@@ -40,6 +40,9 @@ struct WorldDef {
   bool check_energy = true;        // guard: mechanical energy may not grow beyond the work put in
   double energy_tolerance = 0.2;   // ... by more than this fraction of the energy in play
   bool allow_unstable_dt = false;  // tests only: accept a step above the critical one
+  // Substeps of bonded bodies: this fraction of the bonds' stability limit (their fast modes
+  // carry nothing a test measures; only the substeps' stability matters). In (0, 1).
+  double bond_safety = 0.3;
 };
 
 // Velocity axes a body can have prescribed instead of integrated.
@@ -108,6 +111,17 @@ class World {
   // Structure. Ids are dense and stable.
   int add_body(const BodyDef& def);
   int add_wall(double ax, double ay, double bx, double by, int material, double vx = 0, double vy = 0);
+  // A bond: a linear spring (stiffness N/m per m) and dashpot (damping_ratio of critical for
+  // the two bodies' effective mass) between the reference points of two bodies, its rest
+  // length their distance now. It pulls and pushes along the line between them, puts no
+  // torque on either and never breaks (the bonded-disk membranes of a biaxial test). Bonded
+  // bodies make no contact with each other. They are stepped in substeps short enough for
+  // their bonds while their contacts, gravity and body forces act once per step (r-RESPA
+  // multiple time stepping, Tuckerman et al. 1992), so a stiff bond does not shorten the step
+  // of the whole world. Returns the bond's id.
+  int add_bond(int body_a, int body_b, double stiffness, double damping_ratio);
+  // The two bodies never make contact (a membrane passing a platen it is not sealed to).
+  void exclude_contact(int body_a, int body_b);
   // A material added to a world that exists (a tool brought to a stored bed); returns its id.
   int add_material(const MaterialDef& m);
   void set_executor(Executor* ex) { ex_ = ex; }  // nullptr = run on the calling thread
@@ -161,6 +175,11 @@ class World {
   int body_count() const { return static_cast<int>(bx_.size()); }
   int element_count() const { return static_cast<int>(ex_x_.size()); }
   int capsule_count() const { return static_cast<int>(cp_r_.size()); }
+  int bond_count() const { return static_cast<int>(bond_a_.size()); }
+  // Substeps per step for the bonded bodies (1 without bonds); known after prepare().
+  int substeps() const { return substeps_; }
+  // Bond stretch over rest length now (positive in tension), for each bond.
+  std::vector<double> bond_strains() const;
   double time() const { return time_; }
   const WorldDef& def() const { return def_; }
   const MaterialTable& materials() const { return materials_; }
@@ -229,6 +248,15 @@ class World {
   void grid_dims(double h);
   void shrink_storage();
   void refresh_effective_masses();
+  void index_bonds();
+  bool bonded(std::uint32_t a, std::uint32_t b) const {
+    if (partner_begin_.empty()) return false;
+    for (std::uint32_t r = partner_begin_[a]; r < partner_begin_[a + 1]; ++r)
+      if (partner_[r] == b) return true;
+    return false;
+  }
+  void bond_forces();
+  void step_bonded(double& fixed_work);
 
   WorldDef def_;
   MaterialTable materials_;
@@ -282,6 +310,21 @@ class World {
   std::vector<std::uint32_t> cell_start_, cell_items_;
   int nx_ = 0, ny_ = 0;
   double cell_h_ = 0;
+
+  // Bonds between bodies: ends, stiffness (N/m per m), dashpot (N s/m per m), rest length (m).
+  std::vector<std::uint32_t> bond_a_, bond_b_;
+  std::vector<double> bond_k_, bond_zeta_, bond_c_, bond_rest_;
+  // Per body, empty without bonds: the bond force at the last substep (N/m) and whether the
+  // body is stepped in substeps.
+  std::vector<double> bond_fx_, bond_fy_;
+  std::vector<std::uint8_t> bsub_;
+  std::vector<std::uint32_t> sub_bodies_;  // bodies with bonds, ascending
+  std::vector<std::uint32_t> excl_a_, excl_b_;  // body pairs kept out of contact
+  // Derived (rebuilt on load): each body's bond and exclusion partners, kept out of contact.
+  std::vector<std::uint32_t> partner_begin_, partner_;
+  int substeps_ = 1;
+  bool damped_bonds_ = false;  // some bond has a dashpot
+  double bond_elastic_ = 0;  // J/m
 
   // Per-chunk partial sums (fixed chunking keeps them thread-count independent).
   struct Partial {

@@ -5,6 +5,7 @@ add_library(regolith_runner STATIC
   cli_bench.cpp
   cli_bed.cpp
   cli_wheel.cpp
+  cli_biaxial.cpp
   wheel_job.cpp
   study.cpp
   cli_store.cpp

@@ -51,32 +51,10 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
                  bs.length, dem::scenes::required_bed_length(t), 2 * t.wheel.outer_radius(), t.travel, bs.depth);
   TbbExecutor ex(c.threads > 0 ? c.threads : default_threads());
   Progress progress(!quiet);
-  const std::string key = dem::scenes::bed_key(bs);
-  const fs::path cache = c.bed_cache.empty() ? fs::path(default_bed_cache()) : fs::path(c.bed_cache);
-  const fs::path cached = cache / (key + ".bed");
-  dem::scenes::Bed bed;
   bool from_cache = false;
-  if (!c.no_bed_cache && fs::exists(cached)) {
-    try {
-      bed = dem::scenes::Bed::load(read_file(cached));
-      from_cache = bed.key == key;
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "regolith wheel: ignoring the unreadable cached bed %s (%s)\n", cached.string().c_str(), e.what());
-    }
-  }
-  if (!from_cache) {
-    bed = dem::scenes::generate_bed(bs, &ex, [&](const char* phase, double x) { progress.update(std::string("bed ") + phase, x); });
-    if (!bed.stats.settled) throw std::runtime_error(dem::scenes::not_settled_message(bed.stats, bs));
-    if (!c.no_bed_cache) {
-      // A cache that cannot be written costs the next job a bed, not this one its result.
-      try {
-        fs::create_directories(cache);
-        write_file_atomic(cached, bed.save());
-      } catch (const std::exception& e) {
-        std::fprintf(stderr, "regolith wheel: could not store the bed in the cache (%s)\n", e.what());
-      }
-    }
-  }
+  const dem::scenes::Bed bed = cached_bed(
+      bs, c.bed_cache, !c.no_bed_cache, &ex, [&](const char* phase, double x) { progress.update(std::string("bed ") + phase, x); },
+      "wheel", from_cache);
   const double bed_seconds = progress.seconds();
   const dem::scenes::WheelResult r = dem::scenes::run_wheel_test(
       t, bed, bs, &ex, [&](const char* phase, double x) { progress.update(phase, x); });

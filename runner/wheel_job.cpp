@@ -1,11 +1,14 @@
 #include "runner/wheel_job.hpp"
 
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <stdexcept>
 
 #include "dem/electrostatics.hpp"
 #include "dem/text.hpp"
 #include "runner/fidelity.hpp"
+#include "runner/files.hpp"
 
 namespace runner {
 
@@ -119,6 +122,37 @@ std::string default_bed_cache() {
   if (const char* x = std::getenv("XDG_CACHE_HOME")) return std::string(x) + "/regolith/beds";
   if (const char* h = std::getenv("HOME")) return std::string(h) + "/.cache/regolith/beds";
   return ".regolith-cache/beds";
+}
+
+dem::scenes::Bed cached_bed(const dem::scenes::BedSpec& spec, const std::string& cache_dir, bool use_cache, dem::Executor* ex,
+                            const dem::scenes::BedProgress& progress, const char* who, bool& from_cache) {
+  namespace fs = std::filesystem;
+  const std::string key = dem::scenes::bed_key(spec);
+  const fs::path cache = cache_dir.empty() ? fs::path(default_bed_cache()) : fs::path(cache_dir);
+  const fs::path cached = cache / (key + ".bed");
+  dem::scenes::Bed bed;
+  from_cache = false;
+  if (use_cache && fs::exists(cached)) {
+    try {
+      bed = dem::scenes::Bed::load(read_file(cached));
+      from_cache = bed.key == key;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "regolith %s: ignoring the unreadable cached bed %s (%s)\n", who, cached.string().c_str(), e.what());
+    }
+  }
+  if (from_cache) return bed;
+  bed = dem::scenes::generate_bed(spec, ex, progress);
+  if (!bed.stats.settled) throw std::runtime_error(dem::scenes::not_settled_message(bed.stats, spec));
+  if (use_cache) {
+    // A cache that cannot be written costs the next run a bed, not this one its result.
+    try {
+      fs::create_directories(cache);
+      write_file_atomic(cached, bed.save());
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "regolith %s: could not store the bed in the cache (%s)\n", who, e.what());
+    }
+  }
+  return bed;
 }
 
 }  // namespace runner

@@ -56,4 +56,10 @@ WheelSetup resolve(WheelInputs in);
 // $XDG_CACHE_HOME/regolith/beds, else ~/.cache/regolith/beds.
 std::string default_bed_cache();
 
+// The settled bed of spec from the cache folder (default_bed_cache() when empty), or
+// generated and stored there; a cache that cannot be read or written is said on stderr
+// under `who` and costs a bed, not the run. Throws std::runtime_error when the bed does not settle.
+dem::scenes::Bed cached_bed(const dem::scenes::BedSpec& spec, const std::string& cache, bool use_cache, dem::Executor* ex,
+                            const dem::scenes::BedProgress& progress, const char* who, bool& from_cache);
+
 }  // namespace runner

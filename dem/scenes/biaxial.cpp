@@ -1,0 +1,381 @@
+// The biaxial test (see biaxial.hpp).
+#include "dem/scenes/biaxial.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "dem/mass_properties.hpp"
+#include "dem/text.hpp"
+
+namespace dem::scenes {
+namespace {
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+void need(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("biaxial: " + what);
+}
+
+// Steps between updates of the membranes' and the top platen's loads, and between checks.
+constexpr int kUpdateEvery = 10;
+constexpr int kCheckEvery = 200;
+constexpr double kSmoothStrain = 0.01;  // running-mean window of the curve, axial strain
+constexpr double kConsolidationDamping = 0.7;  // World::damp_local while consolidating
+
+class Rig {
+ public:
+  Rig(const BiaxialSpec& spec, const Bed& sample, const BedSpec& bed_spec, Executor* ex)
+      : spec_(spec), world_(make_world(spec, sample, bed_spec)) {
+    world_.set_executor(ex);
+    const World src = World::load(sample.world);
+    const auto sb = src.element_body();
+    const auto sx = src.element_x(), sy = src.element_y(), sr = src.element_r();
+    // Grains first, in the bed's order, then the platens and the membranes.
+    // The mould is filled higher than H0 and struck off: grains whose centre lies above H0 go.
+    double top = 0, area = 0;
+    const auto by = src.body_y();
+    std::vector<std::vector<int>> of(static_cast<std::size_t>(src.body_count()));
+    for (int e = 0; e < src.element_count(); ++e) of[sb[e]].push_back(e);
+    for (int b = Bed::kFirstGrain; b < src.body_count(); ++b) {
+      if (by[static_cast<std::size_t>(b)] > spec.height) continue;
+      BodyDef d;
+      std::vector<Disk> disks;
+      for (int e : of[static_cast<std::size_t>(b)]) {
+        d.disks.push_back({sx[e], sy[e], sr[e], 0});
+        disks.push_back({sx[e], sy[e], sr[e]});
+        top = std::max(top, sy[e] + sr[e]);
+      }
+      area += union_mass_properties(disks, 1.0, MassModel::disk).mass;
+      world_.add_body(d);
+      elements_ += static_cast<int>(d.disks.size());
+      ++grains_;
+    }
+    if (top < 0.9 * spec.height)
+      throw std::runtime_error("biaxial: the settled sample is " + num(top) + " m high, short of the mould's " + num(spec.height) +
+                               " m: fill the mould higher (BedSpec depth)");
+    grain_area_ = area;
+    const double w = spec.width, reach = 0.5 * w;
+    bottom_ = world_.add_wall(-reach, 0, w + reach, 0, 1);
+    {
+      // The top platen consolidates the sample as a dead load sigma3 W on a free vertical
+      // axis (a servo on a prescribed platen is held back by the dashpots of the contacts it
+      // drives: |gain| c < 1); it is held still for the shearing.
+      BodyDef d;
+      d.capsules.push_back({-reach, top, w + reach, top, 0.0, 1});
+      d.mass = std::max(0.1 * area * bed_spec.grain.density, 1e-9);  // a tenth of the sample: it follows it quickly
+      d.inertia = 1;
+      d.fix = kFixVx | kFixOmega | kNoGravity;
+      top_ = world_.add_body(d);
+    }
+    const double rb = spec.membrane.radius;
+    // n = H / Rb for the sample's height H (H0 once struck off): neighbours overlap by half
+    // and every other disk touches, so the chain straightens without pushing itself apart.
+    const int n = spec.membrane_disks > 0 ? spec.membrane_disks : std::max(4, static_cast<int>(std::floor(top / rb)));
+    spacing_ = top / n;
+    const int extra = static_cast<int>(std::ceil(0.2 * n));
+    for (double side : {1.0, -1.0}) {
+      Membrane m = add_membrane(world_, side > 0 ? -rb : w + rb, (0.5 - extra) * spacing_, n + 2 * extra, spacing_, side,
+                                spec.membrane, 2);
+      for (int id : m.bodies) world_.exclude_contact(id, bottom_), world_.exclude_contact(id, top_);
+      // Nothing holds a chain on a frictionless sample where it is: its disk at mid-height
+      // keeps to the sample's mid-height (still while consolidating, half the bottom
+      // platen's speed while shearing), free across.
+      const int mid = m.bodies[static_cast<std::size_t>(extra + n / 2)];
+      world_.set_fix(mid, kFixVy);
+      middles_.push_back(mid);
+      membranes_.push_back(std::move(m));
+    }
+    membrane_disks_ = n;
+    fx_.assign(static_cast<std::size_t>(world_.body_count()), 0.0);
+    fy_.assign(fx_.size(), 0.0);
+    const double rho = bed_spec.grain.density;
+    d50_ = bed_spec.gsd.diameter_at(0.5) * bed_spec.size_scale;
+    strain_rate_ = spec.strain_rate > 0 ? spec.strain_rate : spec.inertial_number / (d50_ * std::sqrt(rho / spec.sigma3));
+    update_confinement();
+    world_.prepare();
+    if (std::getenv("BIAX_DEBUG")) {
+      double mg = 1e9, mm = 1e9;
+      for (int b = 0; b < world_.body_count(); ++b) {
+        const double m = world_.body_mass()[b];
+        if (m <= 0) continue;
+        if (b < grains_) mg = std::min(mg, m); else mm = std::min(mm, m);
+      }
+      std::fprintf(stderr, "dt %g crit %g min grain mass %g membrane %g substeps %d\n", world_.dt(), world_.critical_dt(), mg, mm, world_.substeps());
+    }
+  }
+
+  World& world() { return world_; }
+  double y_bottom() const { return world_.body_y()[static_cast<std::size_t>(bottom_)]; }
+  double y_top() const { return world_.body_y()[static_cast<std::size_t>(top_)]; }
+  double top_force() const { return world_.body_fy()[static_cast<std::size_t>(top_)]; }
+  double bottom_force() const { return -world_.body_fy()[static_cast<std::size_t>(bottom_)]; }
+
+  // Mean distance between the membranes' inner faces over the disks facing the sample, m.
+  double width() const {
+    const double y0 = y_bottom(), y1 = y_top(), rb = spec_.membrane.radius;
+    double mean[2] = {0, 0};
+    for (int s = 0; s < 2; ++s) {
+      int n = 0;
+      for (int b : membranes_[static_cast<std::size_t>(s)].bodies) {
+        const double y = world_.body_y()[static_cast<std::size_t>(b)];
+        if (y < y0 || y > y1) continue;
+        mean[s] += world_.body_x()[static_cast<std::size_t>(b)];
+        ++n;
+      }
+      if (n == 0) throw std::runtime_error("biaxial: no membrane disk faces the sample any more");
+      mean[s] /= n;
+    }
+    return mean[1] - mean[0] - 2 * rb;
+  }
+
+  void update_confinement() {
+    for (const Membrane& m : membranes_) confining_forces(world_, m, spec_.sigma3, y_bottom(), y_top(), fx_);
+    fy_[static_cast<std::size_t>(top_)] = -spec_.sigma3 * width();
+    world_.set_body_forces(fx_, fy_);
+  }
+
+  void step_or_throw(const char* phase) {
+    if (!world_.step().ok())
+      throw std::runtime_error(std::string("biaxial test stopped while it ") + phase + ": " + world_.status().message);
+  }
+
+  const BiaxialSpec& spec_;
+  World world_;
+  std::vector<Membrane> membranes_;
+  std::vector<int> middles_;  // each membrane's disk at mid-height
+  std::vector<double> fx_, fy_;
+  int bottom_ = -1, top_ = -1, grains_ = 0, elements_ = 0, membrane_disks_ = 0;
+  double spacing_ = 0, grain_area_ = 0, d50_ = 0, strain_rate_ = 0;
+
+ private:
+  static World make_world(const BiaxialSpec& spec, const Bed& sample, const BedSpec& bed_spec) {
+    (void)sample;
+    MaterialTable mats;
+    mats.add(bed_spec.grain);
+    MaterialDef platen = bed_spec.grain;
+    platen.name = "platen";
+    platen.kn = platen.ks = spec.platen_kn;
+    platen.friction = 0;
+    platen.rolling = RollingModel::none;
+    platen.boundary = true;
+    mats.add(platen);
+    MaterialDef mem;
+    mem.name = "membrane";
+    mem.density = spec.membrane.density;
+    mem.kn = spec.membrane.kn;
+    mem.ks = spec.membrane.ks;
+    mem.friction = spec.membrane.friction;
+    mem.damping_ratio = mem.damping_ratio_t = spec.membrane.damping_ratio;
+    mats.add(mem);
+    // The membranes pass the platens without touching them (World::exclude_contact); a zero
+    // pair keeps that pair's stiffness out of the critical step too.
+    mats.set_pair(1, 2, PairParams{});
+    WorldDef def;
+    def.xmin = -spec.width;
+    def.xmax = 2 * spec.width;
+    def.ymin = -0.5 * spec.height;
+    def.ymax = 1.5 * spec.height;
+    def.gx = def.gy = 0;
+    def.mass_model = bed_spec.mass_model;
+    def.dt_safety = bed_spec.dt_safety;
+    return World(def, mats);
+  }
+};
+
+}  // namespace
+
+Membrane add_membrane(World& w, double x, double y_first, int count, double spacing, double side, const MembraneDef& def,
+                      int material) {
+  need(count >= 2 && spacing > 0, "a membrane needs two or more disks a positive distance apart");
+  Membrane m;
+  m.side = side;
+  m.spacing = spacing;
+  for (int k = 0; k < count; ++k) {
+    BodyDef d;
+    d.disks.push_back({x, y_first + k * spacing, def.radius, material});
+    const int id = w.add_body(d);
+    if (!m.bodies.empty()) w.add_bond(m.bodies.back(), id, def.bond_stiffness, def.bond_damping);
+    m.bodies.push_back(id);
+  }
+  return m;
+}
+
+void confining_forces(const World& w, const Membrane& m, double sigma3, double y0, double y1, std::vector<double>& fx) {
+  const auto by = w.body_y();
+  const std::size_t n = m.bodies.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const double y = by[static_cast<std::size_t>(m.bodies[k])];
+    const double lo = k > 0 ? 0.5 * (y + by[static_cast<std::size_t>(m.bodies[k - 1])]) : y - 0.5 * m.spacing;
+    const double hi = k + 1 < n ? 0.5 * (y + by[static_cast<std::size_t>(m.bodies[k + 1])]) : y + 0.5 * m.spacing;
+    const double h = std::max(0.0, std::min(hi, y1) - std::max(lo, y0));
+    fx[static_cast<std::size_t>(m.bodies[k])] = m.side * sigma3 * h;
+  }
+}
+
+void validate(const BiaxialSpec& s) {
+  need(s.width > 0 && s.width <= 1, "width = " + num(s.width) + " m must be within (0, 1]");
+  need(s.height > 0 && s.height <= 2, "height = " + num(s.height) + " m must be within (0, 2]");
+  need(s.sigma3 > 0 && s.sigma3 <= 1e8, "sigma3 = " + num(s.sigma3) + " Pa must be within (0, 1e8]");
+  const MembraneDef& m = s.membrane;
+  need(m.radius > 0 && m.radius < 0.1 * s.height, "membrane radius = " + num(m.radius) + " m must be > 0 and below a tenth of the height");
+  need(m.density > 0, "membrane density = " + num(m.density) + " kg/m^3 must be > 0");
+  need(m.kn > 0 && m.ks > 0, "membrane kn and ks must be > 0");
+  need(m.friction >= 0, "membrane friction = " + num(m.friction) + " must be >= 0");
+  need(m.damping_ratio >= 0 && m.damping_ratio < 1, "membrane damping ratio must be within [0, 1)");
+  need(m.bond_stiffness > 0, "bond stiffness = " + num(m.bond_stiffness) + " N/m must be > 0");
+  need(m.bond_damping >= 0 && m.bond_damping < 1, "bond damping ratio must be within [0, 1)");
+  need(s.membrane_disks == 0 || s.membrane_disks >= 4, "membrane_disks = " + std::to_string(s.membrane_disks) + " must be 0 (H0 / Rb) or >= 4");
+  need(s.platen_kn > 0, "platen_kn = " + num(s.platen_kn) + " N/m per m must be > 0");
+  need(s.inertial_number > 0 && s.inertial_number <= 0.1,
+       "inertial_number = " + num(s.inertial_number) + " must be within (0, 0.1] (quasi-static below 1e-3)");
+  need(s.strain_rate >= 0, "strain_rate = " + num(s.strain_rate) + " 1/s must be >= 0 (0 = from the inertial number)");
+  need(s.max_strain > 0 && s.max_strain <= 0.4, "max_strain = " + num(s.max_strain) + " must be within (0, 0.4]");
+  need(s.consolidation_tolerance > 0 && s.consolidation_tolerance <= 0.2,
+       "consolidation_tolerance = " + num(s.consolidation_tolerance) + " must be within (0, 0.2]");
+  need(s.max_consolidation_strain > 0 && s.max_consolidation_strain < 0.5, "max_consolidation_strain must be within (0, 0.5)");
+  need(s.series_points >= 10, "series_points = " + std::to_string(s.series_points) + " must be >= 10");
+}
+
+BedSpec biaxial_sample_spec(const BiaxialSpec& spec, BedSpec bed) {
+  bed.length = spec.width;
+  // Clumps settle to about 0.7 of the height their envelopes were packed to: fill to 1.5 H0
+  // and strike off at H0.
+  bed.depth = 1.5 * spec.height;
+  bed.headroom = 0.1 * spec.height;
+  bed.grading_surface = bed.grading_bottom = 1.0;
+  bed.charge = ChargeSpec{};
+  return bed;
+}
+
+void analyse_curve(BiaxialResult& r) {
+  const auto& s = r.series;
+  if (s.empty()) return;
+  // A sample tens of grains across reads a ragged curve (force chains building and
+  // buckling): the peak and E50 are read off its running mean over 1 % of axial strain.
+  std::vector<double> q(s.size());
+  for (std::size_t k = 0; k < s.size(); ++k) {
+    double sum = 0;
+    int n = 0;
+    for (const BiaxialSample& p : s)
+      if (std::fabs(p.axial_strain - s[k].axial_strain) <= 0.5 * kSmoothStrain) sum += p.deviator, ++n;
+    q[k] = sum / n;
+  }
+  std::size_t peak = 0;
+  for (std::size_t k = 1; k < s.size(); ++k)
+    if (q[k] > q[peak]) peak = k;
+  r.peak_deviator = q[peak];
+  r.strain_at_peak = s[peak].axial_strain;
+  r.friction_angle = r.peak_deviator > 0 ? std::asin(r.peak_deviator / (r.peak_deviator + 2 * r.sigma3)) * kDeg : 0.0;
+  // E50: the first crossing of half the peak, interpolated.
+  const double half = 0.5 * r.peak_deviator;
+  r.e50 = 0;
+  for (std::size_t k = 1; k <= peak; ++k)
+    if (q[k] >= half && q[k - 1] < half) {
+      const double f = (half - q[k - 1]) / (q[k] - q[k - 1]);
+      const double e = s[k - 1].axial_strain + f * (s[k].axial_strain - s[k - 1].axial_strain);
+      if (e > 0) r.e50 = half / e;
+      break;
+    }
+  // Dilatancy: the slope of eps_v over eps_a around the peak.
+  const double a = 0.5 * r.strain_at_peak, b = 1.5 * r.strain_at_peak;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  int n = 0;
+  for (const BiaxialSample& p : s)
+    if (p.axial_strain >= a && p.axial_strain <= b) {
+      sx += p.axial_strain, sy += p.volumetric_strain, sxx += p.axial_strain * p.axial_strain;
+      sxy += p.axial_strain * p.volumetric_strain, ++n;
+    }
+  const double den = n * sxx - sx * sx;
+  if (n >= 3 && den > 0) {
+    const double slope = (n * sxy - sx * sy) / den;
+    r.dilatancy_angle = std::asin(std::clamp(-slope / (2 - slope), -1.0, 1.0)) * kDeg;
+  }
+}
+
+BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const BedSpec& bed_spec, Executor* ex,
+                               const std::function<void(const char*, double)>& progress) {
+  validate(spec);
+  Rig rig(spec, sample, bed_spec, ex);
+  World& w = rig.world();
+  BiaxialResult r;
+  r.sigma3 = spec.sigma3;
+  r.grains = rig.grains_;
+  r.elements = rig.elements_;
+  r.membrane_disks = rig.membrane_disks_;
+  r.dt = w.dt();
+  r.substeps = w.substeps();
+  r.d50 = rig.d50_;
+  r.strain_rate = rig.strain_rate_;
+
+  // Isotropic consolidation: the membranes push with sigma3 and the top platen with sigma3
+  // times the current width, under local damping, until both platens read that within the
+  // tolerance at three checks in a row.
+  const double h0 = rig.y_top() - rig.y_bottom();
+  int good = 0;
+  std::int64_t steps = 0;
+  while (good < 3) {
+    for (int k = 0; k < kCheckEvery; ++k, ++steps) {
+      if (steps % kUpdateEvery == 0) rig.update_confinement();
+      rig.step_or_throw("consolidated");
+      w.damp_local(kConsolidationDamping);
+    }
+    const double target = spec.sigma3 * rig.width();
+    const double err_top = std::fabs(rig.top_force() / target - 1), err_bottom = std::fabs(rig.bottom_force() / target - 1);
+    good = err_top < spec.consolidation_tolerance && err_bottom < spec.consolidation_tolerance ? good + 1 : 0;
+    const double shortening = 1 - (rig.y_top() - rig.y_bottom()) / h0;
+    if (std::getenv("BIAX_DEBUG")) std::fprintf(stderr, "cons %lld top %g Ftop %g Fbot %g target %g v %g\n", (long long)steps, rig.y_top(), rig.top_force(), rig.bottom_force(), target, w.body_vy()[rig.top_]);
+    if (shortening > spec.max_consolidation_strain)
+      throw std::runtime_error("biaxial: the sample shortened by " + num(shortening) + " under sigma3 = " + num(spec.sigma3) +
+                               " Pa without reaching it (limit max_consolidation_strain = " + num(spec.max_consolidation_strain) +
+                               "): the sample is too loose or the membranes let grains through");
+    if (progress) progress("consolidate", std::min(1.0, shortening / spec.max_consolidation_strain));
+  }
+  r.consolidation_steps = steps;
+  w.set_fix(rig.top_, kFixAll | kNoGravity);
+  w.set_velocity(rig.top_, 0, 0, 0);
+
+  // Shearing: the bottom platen moves up at the chosen rate, the top one holds.
+  const double hc = rig.y_top() - rig.y_bottom(), wc = rig.width(), yb0 = rig.y_bottom();
+  r.height = hc;
+  r.width = wc;
+  r.void_ratio = hc * wc / rig.grain_area_ - 1;
+  r.platen_speed = rig.strain_rate_ * hc;
+  r.inertial_number = rig.strain_rate_ * rig.d50_ * std::sqrt(bed_spec.grain.density / spec.sigma3);
+  w.set_velocity(rig.bottom_, 0, r.platen_speed, 0);
+  for (int mid : rig.middles_) w.set_velocity(mid, w.body_vx()[static_cast<std::size_t>(mid)], 0.5 * r.platen_speed, 0);
+  const auto total = static_cast<std::int64_t>(std::ceil(spec.max_strain * hc / (r.platen_speed * w.dt())));
+  const std::int64_t every = std::max<std::int64_t>(1, total / spec.series_points);
+  for (std::int64_t s = 0; s <= total; ++s) {
+    if (s % every == 0 || s == total) {
+      const double width = rig.width(), height = rig.y_top() - rig.y_bottom();
+      BiaxialSample p;
+      p.axial_strain = (rig.y_bottom() - yb0) / hc;
+      p.deviator = rig.top_force() / width - spec.sigma3;
+      p.volumetric_strain = 1 - height * width / (hc * wc);
+      p.bottom_stress = rig.bottom_force() / width;
+      p.width = width;
+      p.height = height;
+      r.series.push_back(p);
+      r.overlap_max = std::max(r.overlap_max, w.counters().max_overlap_ratio);
+      if (progress) progress("shear", static_cast<double>(s) / static_cast<double>(total));
+    }
+    if (s == total) break;
+    if (s % kUpdateEvery == 0) rig.update_confinement();
+    rig.step_or_throw("sheared");
+  }
+  r.shear_steps = total;
+  // The two platens agree once quasi-static: compare their means over the last tenth.
+  const std::size_t n = r.series.size(), from = n - std::max<std::size_t>(1, n / 10);
+  double top = 0, bottom = 0;
+  for (std::size_t k = from; k < n; ++k) top += r.series[k].deviator + spec.sigma3, bottom += r.series[k].bottom_stress;
+  r.platen_mismatch = std::fabs(top - bottom) / top;
+  analyse_curve(r);
+  return r;
+}
+
+}  // namespace dem::scenes
