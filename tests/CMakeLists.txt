@@ -20,6 +20,7 @@ regolith_test(dem_tests
   dem/neighbor_search_test.cpp
   dem/world_test.cpp
   dem/bond_test.cpp
+  dem/biaxial_test.cpp
   dem/validation_test.cpp
   dem/bed_test.cpp
   dem/wheel_test.cpp
@@ -27,6 +28,7 @@ regolith_test(dem_tests
 
 regolith_test(fitting_tests
   fitting/fit_test.cpp
+  fitting/mohr_coulomb_test.cpp
 )
 
 regolith_test(reports_tests

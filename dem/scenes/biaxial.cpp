@@ -5,8 +5,6 @@
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
-#include <cstdio>
-#include <cstdlib>
 #include <string>
 
 #include "dem/mass_properties.hpp"
@@ -98,15 +96,6 @@ class Rig {
     strain_rate_ = spec.strain_rate > 0 ? spec.strain_rate : spec.inertial_number / (d50_ * std::sqrt(rho / spec.sigma3));
     update_confinement();
     world_.prepare();
-    if (std::getenv("BIAX_DEBUG")) {
-      double mg = 1e9, mm = 1e9;
-      for (int b = 0; b < world_.body_count(); ++b) {
-        const double m = world_.body_mass()[b];
-        if (m <= 0) continue;
-        if (b < grains_) mg = std::min(mg, m); else mm = std::min(mm, m);
-      }
-      std::fprintf(stderr, "dt %g crit %g min grain mass %g membrane %g substeps %d\n", world_.dt(), world_.critical_dt(), mg, mm, world_.substeps());
-    }
   }
 
   World& world() { return world_; }
@@ -328,7 +317,6 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
     const double err_top = std::fabs(rig.top_force() / target - 1), err_bottom = std::fabs(rig.bottom_force() / target - 1);
     good = err_top < spec.consolidation_tolerance && err_bottom < spec.consolidation_tolerance ? good + 1 : 0;
     const double shortening = 1 - (rig.y_top() - rig.y_bottom()) / h0;
-    if (std::getenv("BIAX_DEBUG")) std::fprintf(stderr, "cons %lld top %g Ftop %g Fbot %g target %g v %g\n", (long long)steps, rig.y_top(), rig.top_force(), rig.bottom_force(), target, w.body_vy()[rig.top_]);
     if (shortening > spec.max_consolidation_strain)
       throw std::runtime_error("biaxial: the sample shortened by " + num(shortening) + " under sigma3 = " + num(spec.sigma3) +
                                " Pa without reaching it (limit max_consolidation_strain = " + num(spec.max_consolidation_strain) +
