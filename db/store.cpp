@@ -102,6 +102,15 @@ std::vector<std::pair<std::string, std::string>> result_column_docs() {
 
 namespace {
 
+std::vector<Column> biaxial_columns() {
+  std::vector<Column> c{{"key", "TEXT PRIMARY KEY", "hash of the canonical test spec and the physics version"},
+                        {"spec", "TEXT NOT NULL", "canonical test spec: sample, membranes, platens, rate"}};
+  for (const char* const* n = kBiaxialNumbers; *n; n += 2) c.push_back({n[0], "REAL", n[1]});
+  c.push_back({"series", "TEXT", "CSV: axial strain, deviator (Pa), volumetric strain, bottom platen stress (Pa), width, height (m)"});
+  c.push_back({"created", "TEXT NOT NULL", "UTC time"});
+  return c;
+}
+
 const std::vector<Table>& tables() {
   static const std::vector<Table> t{
       {"schema_version", "the store's schema version (forward migrations on open)", {{"version", "INTEGER NOT NULL", "schema version"}}, "", ""},
@@ -246,6 +255,12 @@ const std::vector<Table>& tables() {
        "",
        "",
        3},
+      {"biaxial_tests",
+       "finished biaxial tests by key, reused by every calibration that asks for the same test",
+       biaxial_columns(),
+       "",
+       "",
+       7},
   };
   return t;
 }
@@ -899,6 +914,41 @@ double Store::pending_cost(const std::string& study) {
   if (!study.empty()) q.bind(1, study);
   q.step();
   return q.real(0);
+}
+
+std::optional<BiaxialRow> Store::biaxial_test(const std::string& key) {
+  std::string cols = "spec, coalesce(series, '')";
+  for (const char* const* n = kBiaxialNumbers; *n; n += 2) cols += std::string(", ") + n[0];
+  Statement q = c_->prepare("SELECT " + cols + " FROM biaxial_tests WHERE key = ?");
+  q.bind(1, key);
+  if (!q.step()) return std::nullopt;
+  BiaxialRow r;
+  r.key = key;
+  r.spec = q.text(0);
+  r.series = q.text(1);
+  int i = 2;
+  for (const char* const* n = kBiaxialNumbers; *n; n += 2, ++i) r.numbers.push_back({n[0], q.is_null(i) ? NAN : q.real(i)});
+  return r;
+}
+
+void Store::put_biaxial_test(const BiaxialRow& row) {
+  std::string cols = "key, spec, series, created", marks = "?, ?, ?, ?";
+  for (const auto& [name, v] : row.numbers) {
+    bool known = false;
+    for (const char* const* n = kBiaxialNumbers; *n; n += 2) known = known || name == n[0];
+    if (!known) throw Error("biaxial_tests has no column " + name);
+    cols += ", " + name, marks += ", ?";
+  }
+  Transaction tx(*c_);
+  Statement ins = c_->prepare("INSERT OR REPLACE INTO biaxial_tests(" + cols + ") VALUES (" + marks + ")");
+  ins.bind_all(row.key, row.spec, row.series, utc_now());
+  int i = 5;
+  for (const auto& [name, v] : row.numbers) {
+    if (std::isfinite(v)) ins.bind(i, v);
+    ++i;
+  }
+  ins.run();
+  tx.commit();
 }
 
 }  // namespace db

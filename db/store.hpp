@@ -18,7 +18,7 @@
 namespace db {
 
 // 2: fits, 3: surrogates, 4: snapshot bodies and contact pairs, 5: energy budget, 6: knob checks and memory
-inline constexpr int kSchemaVersion = 6;
+inline constexpr int kSchemaVersion = 7;
 
 // The documented schema: every table and column with its meaning (`regolith query --schema`).
 std::string schema_reference();
@@ -61,6 +61,29 @@ struct SnapshotRow {
 struct ResultRow {
   std::vector<std::pair<std::string, double>> numbers;       // results columns
   std::vector<std::pair<std::string, std::string>> texts;
+};
+
+// The numeric columns of biaxial_tests, as {name, doc} pairs, ending with nullptr.
+inline constexpr const char* kBiaxialNumbers[] = {
+    "sigma3_Pa", "confining pressure, Pa",
+    "peak_deviator_Pa", "peak of sigma1 - sigma3 (running mean over 1 % of axial strain), Pa",
+    "strain_at_peak", "axial strain at the peak",
+    "e50_Pa", "secant modulus to half the peak, Pa",
+    "friction_angle_deg", "mobilised friction angle at the peak with c = 0, degrees",
+    "dilatancy_angle_deg", "dilatancy angle around the peak, degrees",
+    "strain_rate_per_s", "axial strain rate of the shearing, 1/s",
+    "inertial_number", "strain rate x d50 x sqrt(rho / sigma3)",
+    "void_ratio", "consolidated pore area over grain area",
+    "platen_mismatch", "|load cell - bottom platen| / load cell over the last tenth",
+    "elements", "grain disks",
+    "seconds", "wall time of the test, s",
+    nullptr};
+
+// One finished biaxial test.
+struct BiaxialRow {
+  std::string key, spec;
+  std::vector<std::pair<std::string, double>> numbers;  // columns of kBiaxialNumbers (NaN stored as NULL)
+  std::string series;                                   // CSV
 };
 
 struct StatusCount {
@@ -166,6 +189,8 @@ class Store {
 
   // Settled beds by key.
   std::optional<std::vector<std::uint8_t>> bed(const std::string& key);
+  std::optional<BiaxialRow> biaxial_test(const std::string& key);
+  void put_biaxial_test(const BiaxialRow& row);
   void put_bed(const std::string& key, const std::string& spec, const std::vector<std::uint8_t>& state, std::int64_t elements,
                double seconds);
 

@@ -6,6 +6,8 @@ add_library(regolith_runner STATIC
   cli_bed.cpp
   cli_wheel.cpp
   cli_biaxial.cpp
+  cli_calibrate.cpp
+  calibrate.cpp
   wheel_job.cpp
   study.cpp
   cli_store.cpp

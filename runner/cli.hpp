@@ -14,6 +14,7 @@ void add_bench_command(CLI::App& app);
 void add_bed_command(CLI::App& app);
 void add_wheel_command(CLI::App& app);
 void add_biaxial_command(CLI::App& app);
+void add_calibrate_command(CLI::App& app);
 void add_store_commands(CLI::App& app);  // study, status, job, query
 void add_run_command(CLI::App& app);
 void add_fit_commands(CLI::App& app);  // fit, compare, terramech, surrogate

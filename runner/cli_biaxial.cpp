@@ -122,6 +122,8 @@ void run_biaxial(BiaxialCommand c, const CLI::App& cmd) {
         .field("height_m", r.height)
         .field("width_m", r.width)
         .field("platen_mismatch", r.platen_mismatch)
+        .field("consolidation_mismatch", r.consolidation_mismatch)
+        .field("consolidation_error", r.consolidation_error)
         .field("overlap_max_ratio", r.overlap_max)
         .field("grains", r.grains)
         .field("elements", r.elements)
@@ -168,8 +170,10 @@ void run_biaxial(BiaxialCommand c, const CLI::App& cmd) {
     std::printf("    consolidated %.2f x %.2f mm, void ratio %.3f; strain rate %.3g /s (platen %.3g m/s), inertial number %.2g (%s)\n",
                 r.width * 1e3, r.height * 1e3, r.void_ratio, r.strain_rate, r.platen_speed, r.inertial_number,
                 r.inertial_number <= dem::scenes::kQuasiStaticInertial * 1.0000001 ? "quasi-static" : "not quasi-static");
-    std::printf("    platens agree within %.2g; overlap max %.2g of the radius; %d grains, %d elements + %d membrane disks\n",
-                r.platen_mismatch, r.overlap_max, r.grains, r.elements, 2 * r.membrane_disks);
+    std::printf("    platens agree within %.2g consolidated (sigma3 met within %.2g), %.2g over the last tenth of the shearing\n",
+                r.consolidation_mismatch, r.consolidation_error, r.platen_mismatch);
+    std::printf("    overlap max %.2g of the radius; %d grains, %d elements + %d membrane disks\n", r.overlap_max, r.grains, r.elements,
+                2 * r.membrane_disks);
     std::printf("    cost %.1f s: dt %.3g s (%d bond substeps), %lld consolidation + %lld shearing steps\n", seconds[k], r.dt, r.substeps,
                 static_cast<long long>(r.consolidation_steps), static_cast<long long>(r.shear_steps));
   }

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   runner::add_bed_command(app);
   runner::add_wheel_command(app);
   runner::add_biaxial_command(app);
+  runner::add_calibrate_command(app);
   runner::add_store_commands(app);
   runner::add_run_command(app);
   runner::add_fit_commands(app);

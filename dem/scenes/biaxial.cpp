@@ -3,10 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <string>
 
+#include "dem/hash.hpp"
 #include "dem/mass_properties.hpp"
 #include "dem/text.hpp"
 
@@ -22,7 +26,8 @@ void need(bool ok, const std::string& what) {
 // Steps between updates of the membranes' and the top platen's loads, and between checks.
 constexpr int kUpdateEvery = 10;
 constexpr int kCheckEvery = 200;
-constexpr double kSmoothStrain = 0.01;  // running-mean window of the curve, axial strain
+constexpr double kSmoothStrain = 0.01;
+constexpr double kRampStrain = 0.002;  // the bottom platen reaches its speed over this axial strain  // running-mean window of the curve, axial strain
 constexpr double kConsolidationDamping = 0.7;  // World::damp_local while consolidating
 
 class Rig {
@@ -80,12 +85,6 @@ class Rig {
       Membrane m = add_membrane(world_, side > 0 ? -rb : w + rb, (0.5 - extra) * spacing_, n + 2 * extra, spacing_, side,
                                 spec.membrane, 2);
       for (int id : m.bodies) world_.exclude_contact(id, bottom_), world_.exclude_contact(id, top_);
-      // Nothing holds a chain on a frictionless sample where it is: its disk at mid-height
-      // keeps to the sample's mid-height (still while consolidating, half the bottom
-      // platen's speed while shearing), free across.
-      const int mid = m.bodies[static_cast<std::size_t>(extra + n / 2)];
-      world_.set_fix(mid, kFixVy);
-      middles_.push_back(mid);
       membranes_.push_back(std::move(m));
     }
     membrane_disks_ = n;
@@ -128,6 +127,29 @@ class Rig {
     world_.set_body_forces(fx_, fy_);
   }
 
+  // Nothing holds a chain on a frictionless sample where it is while it is sheared: the disk
+  // of each membrane nearest the sample's mid-height then keeps to it (half the bottom
+  // platen's speed), free across. (Free while consolidating: the membranes carry no load.)
+  void pin_middles() {
+    const double mid_y = 0.5 * (y_bottom() + y_top());
+    for (const Membrane& m : membranes_) {
+      int best = m.bodies.front();
+      for (int b : m.bodies)
+        if (std::fabs(world_.body_y()[static_cast<std::size_t>(b)] - mid_y) <
+            std::fabs(world_.body_y()[static_cast<std::size_t>(best)] - mid_y))
+          best = b;
+      world_.set_fix(best, kFixVy);
+      middles_.push_back(best);
+    }
+  }
+
+  void follow_middle(double vy) {
+    for (int mid : middles_) {
+      const auto b = static_cast<std::size_t>(mid);
+      world_.set_velocity(mid, world_.body_vx()[b], vy, world_.body_omega()[b]);
+    }
+  }
+
   void step_or_throw(const char* phase) {
     if (!world_.step().ok())
       throw std::runtime_error(std::string("biaxial test stopped while it ") + phase + ": " + world_.status().message);
@@ -136,7 +158,7 @@ class Rig {
   const BiaxialSpec& spec_;
   World world_;
   std::vector<Membrane> membranes_;
-  std::vector<int> middles_;  // each membrane's disk at mid-height
+  std::vector<int> middles_;  // each membrane's disk held at mid-height while shearing
   std::vector<double> fx_, fy_;
   int bottom_ = -1, top_ = -1, grains_ = 0, elements_ = 0, membrane_disks_ = 0;
   double spacing_ = 0, grain_area_ = 0, d50_ = 0, strain_rate_ = 0;
@@ -230,6 +252,26 @@ void validate(const BiaxialSpec& s) {
   need(s.series_points >= 10, "series_points = " + std::to_string(s.series_points) + " must be >= 10");
 }
 
+std::string biaxial_canonical(const BiaxialSpec& s, const BedSpec& bed) {
+  std::ostringstream o;
+  o << std::setprecision(17);
+  const MembraneDef& m = s.membrane;
+  o << "biaxial=1;width=" << s.width << ";height=" << s.height << ";sigma3=" << s.sigma3 << ";membrane=" << m.radius << ':'
+    << m.density << ':' << m.kn << ':' << m.ks << ':' << m.friction << ':' << m.damping_ratio << ':' << m.bond_stiffness << ':'
+    << m.bond_damping << ";membrane_disks=" << s.membrane_disks << ";platen_kn=" << s.platen_kn << ";rate=" << s.inertial_number
+    << ':' << s.strain_rate << ";max_strain=" << s.max_strain << ";consolidation=" << s.consolidation_tolerance << ':'
+    << s.max_consolidation_strain << ";series=" << s.series_points << ";bed={" << bed_canonical(bed) << '}';
+  return o.str();
+}
+
+std::string biaxial_key(const BiaxialSpec& spec, const BedSpec& bed) {
+  const std::string c = biaxial_canonical(spec, bed);
+  const std::uint64_t h = fnv1a64({reinterpret_cast<const std::uint8_t*>(c.data()), c.size()});
+  std::ostringstream o;
+  o << std::hex << std::setw(16) << std::setfill('0') << h;
+  return o.str();
+}
+
 BedSpec biaxial_sample_spec(const BiaxialSpec& spec, BedSpec bed) {
   bed.length = spec.width;
   // Clumps settle to about 0.7 of the height their envelopes were packed to: fill to 1.5 H0
@@ -245,14 +287,16 @@ void analyse_curve(BiaxialResult& r) {
   const auto& s = r.series;
   if (s.empty()) return;
   // A sample tens of grains across reads a ragged curve (force chains building and
-  // buckling): the peak and E50 are read off its running mean over 1 % of axial strain.
+  // buckling): the peak and E50 are read off its running mean over 1 % of axial strain,
+  // the window narrowed near the start so that it stays centred.
   std::vector<double> q(s.size());
   for (std::size_t k = 0; k < s.size(); ++k) {
+    const double e = s[k].axial_strain, half = std::min(0.5 * kSmoothStrain, std::max(0.0, e - s.front().axial_strain));
     double sum = 0;
     int n = 0;
     for (const BiaxialSample& p : s)
-      if (std::fabs(p.axial_strain - s[k].axial_strain) <= 0.5 * kSmoothStrain) sum += p.deviator, ++n;
-    q[k] = sum / n;
+      if (std::fabs(p.axial_strain - e) <= half) sum += p.deviator, ++n;
+    q[k] = n > 0 ? sum / n : s[k].deviator;
   }
   std::size_t peak = 0;
   for (std::size_t k = 1; k < s.size(); ++k)
@@ -262,7 +306,7 @@ void analyse_curve(BiaxialResult& r) {
   r.friction_angle = r.peak_deviator > 0 ? std::asin(r.peak_deviator / (r.peak_deviator + 2 * r.sigma3)) * kDeg : 0.0;
   // E50: the first crossing of half the peak, interpolated.
   const double half = 0.5 * r.peak_deviator;
-  r.e50 = 0;
+  r.e50 = std::numeric_limits<double>::quiet_NaN();  // when the curve starts above half its peak
   for (std::size_t k = 1; k <= peak; ++k)
     if (q[k] >= half && q[k - 1] < half) {
       const double f = (half - q[k - 1]) / (q[k] - q[k - 1]);
@@ -280,6 +324,7 @@ void analyse_curve(BiaxialResult& r) {
       sxy += p.axial_strain * p.volumetric_strain, ++n;
     }
   const double den = n * sxx - sx * sx;
+  r.dilatancy_angle = std::numeric_limits<double>::quiet_NaN();  // too few points around the peak
   if (n >= 3 && den > 0) {
     const double slope = (n * sxy - sx * sy) / den;
     r.dilatancy_angle = std::asin(std::clamp(-slope / (2 - slope), -1.0, 1.0)) * kDeg;
@@ -305,8 +350,15 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
   // times the current width, under local damping, until both platens read that within the
   // tolerance at three checks in a row.
   const double h0 = rig.y_top() - rig.y_bottom();
+  // Budget: as many steps as the shearing will take, and 100,000 at least. A sample that creeps
+  // on past it goes on to shearing when both platens are within five times the tolerance (the
+  // result says how close it came), and stops otherwise.
+  const std::int64_t budget = std::max<std::int64_t>(
+      100000, static_cast<std::int64_t>(spec.max_strain / (rig.strain_rate_ * w.dt())));
+  double sum_top = 0, sum_bottom = 0;  // over the checks in a row that met the tolerance
   int good = 0;
   std::int64_t steps = 0;
+  double err = 1;
   while (good < 3) {
     for (int k = 0; k < kCheckEvery; ++k, ++steps) {
       if (steps % kUpdateEvery == 0) rig.update_confinement();
@@ -315,7 +367,16 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
     }
     const double target = spec.sigma3 * rig.width();
     const double err_top = std::fabs(rig.top_force() / target - 1), err_bottom = std::fabs(rig.bottom_force() / target - 1);
-    good = err_top < spec.consolidation_tolerance && err_bottom < spec.consolidation_tolerance ? good + 1 : 0;
+    err = std::max(err_top, err_bottom);
+    good = err < spec.consolidation_tolerance ? good + 1 : 0;
+    if (good == 1) sum_top = sum_bottom = 0;
+    sum_top += rig.top_force(), sum_bottom += rig.bottom_force();
+    if (steps >= budget && good < 3) {
+      if (err < 5 * spec.consolidation_tolerance) break;
+      throw std::runtime_error("biaxial: the sample did not consolidate to sigma3 = " + num(spec.sigma3) + " Pa in " +
+                               std::to_string(steps) + " steps: the platens read " + num(err) +
+                               " off it (tolerance " + num(spec.consolidation_tolerance) + ")");
+    }
     const double shortening = 1 - (rig.y_top() - rig.y_bottom()) / h0;
     if (shortening > spec.max_consolidation_strain)
       throw std::runtime_error("biaxial: the sample shortened by " + num(shortening) + " under sigma3 = " + num(spec.sigma3) +
@@ -324,6 +385,8 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
     if (progress) progress("consolidate", std::min(1.0, shortening / spec.max_consolidation_strain));
   }
   r.consolidation_steps = steps;
+  r.consolidation_error = err;
+  r.consolidation_mismatch = std::fabs(sum_top - sum_bottom) / sum_top;
   w.set_fix(rig.top_, kFixAll | kNoGravity);
   w.set_velocity(rig.top_, 0, 0, 0);
 
@@ -334,15 +397,24 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
   r.void_ratio = hc * wc / rig.grain_area_ - 1;
   r.platen_speed = rig.strain_rate_ * hc;
   r.inertial_number = rig.strain_rate_ * rig.d50_ * std::sqrt(bed_spec.grain.density / spec.sigma3);
-  w.set_velocity(rig.bottom_, 0, r.platen_speed, 0);
-  for (int mid : rig.middles_) w.set_velocity(mid, w.body_vx()[static_cast<std::size_t>(mid)], 0.5 * r.platen_speed, 0);
+  rig.pin_middles();
+  // The platen speeds up over the first kRampStrain of the shearing: a sudden start would
+  // read the sample's inertia as a peak.
   const auto total = static_cast<std::int64_t>(std::ceil(spec.max_strain * hc / (r.platen_speed * w.dt())));
   const std::int64_t every = std::max<std::int64_t>(1, total / spec.series_points);
+  double speed = -1;
   for (std::int64_t s = 0; s <= total; ++s) {
-    if (s % every == 0 || s == total) {
+    const double strain = (rig.y_bottom() - yb0) / hc;
+    const double v = r.platen_speed * std::clamp(0.1 + 0.9 * strain / kRampStrain, 0.1, 1.0);
+    if (v != speed) {
+      speed = v;
+      w.set_velocity(rig.bottom_, 0, v, 0);
+      rig.follow_middle(0.5 * v);
+    }
+    if (s % every == 0 || s == total || strain >= spec.max_strain) {
       const double width = rig.width(), height = rig.y_top() - rig.y_bottom();
       BiaxialSample p;
-      p.axial_strain = (rig.y_bottom() - yb0) / hc;
+      p.axial_strain = strain;
       p.deviator = rig.top_force() / width - spec.sigma3;
       p.volumetric_strain = 1 - height * width / (hc * wc);
       p.bottom_stress = rig.bottom_force() / width;
@@ -350,13 +422,15 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
       p.height = height;
       r.series.push_back(p);
       r.overlap_max = std::max(r.overlap_max, w.counters().max_overlap_ratio);
-      if (progress) progress("shear", static_cast<double>(s) / static_cast<double>(total));
+      if (progress) progress("shear", strain / spec.max_strain);
     }
-    if (s == total) break;
+    if (s == total || strain >= spec.max_strain) {
+      r.shear_steps = s;
+      break;
+    }
     if (s % kUpdateEvery == 0) rig.update_confinement();
     rig.step_or_throw("sheared");
   }
-  r.shear_steps = total;
   // The two platens agree once quasi-static: compare their means over the last tenth.
   const std::size_t n = r.series.size(), from = n - std::max<std::size_t>(1, n / 10);
   double top = 0, bottom = 0;

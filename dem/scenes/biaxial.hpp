@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "dem/executor.hpp"
@@ -45,9 +46,10 @@ struct BiaxialSpec {
   // I = eps_dot d50 sqrt(rho / sigma3) unless the strain rate is given.
   double inertial_number = 1e-3;
   double strain_rate = 0;  // 1/s; 0 = from inertial_number
-  double max_strain = 0.12;
+  double max_strain = 0.12;  // the platen reaches its speed over the first 0.2 % of it
   // Isotropic consolidation before shearing: the top platen is a dead load sigma3 W until both platens read
-  // it within this fraction at three checks in a row (200 steps apart).
+  // it within this fraction at three checks in a row (200 steps apart), or within five times
+  // it once as many steps as the shearing's have run.
   double consolidation_tolerance = 0.02;
   double max_consolidation_strain = 0.2;  // gives up when the sample shortened this much
   int series_points = 200;
@@ -68,11 +70,11 @@ struct BiaxialResult {
   double sigma3 = 0;                 // Pa
   double peak_deviator = 0;          // Pa, of the curve's running mean over 1 % of axial strain
   double strain_at_peak = 0;         // -
-  double e50 = 0;                    // secant modulus to half the peak, Pa
+  double e50 = 0;                    // secant modulus to half the peak, Pa (NaN: the curve starts above it)
   double friction_angle = 0;         // mobilised at the peak with c = 0: asin(q / (q + 2 sigma3)), degrees
   // asin(-d eps_v / (2 d eps_a - d eps_v)) (plane strain), d eps_v / d eps_a the least-squares
   // slope from half to one and a half times the strain at the peak; positive when dilating.
-  double dilatancy_angle = 0;        // degrees
+  double dilatancy_angle = 0;        // degrees (NaN: fewer than three samples around the peak)
   double strain_rate = 0;            // 1/s
   double platen_speed = 0;           // m/s
   double inertial_number = 0;        // eps_dot d50 sqrt(rho / sigma3), -
@@ -82,6 +84,11 @@ struct BiaxialResult {
   // |load cell - bottom platen| over the load cell, their means over the last tenth of the
   // shearing: the two ends agree once the sample is quasi-static.
   double platen_mismatch = 0;        // -
+  // The same at the end of the consolidation, their sums over its last checks, the sample at
+  // rest under sigma3 (while shearing, the membranes, held at mid-height, carry a share by
+  // friction that comes and goes: 5-25 % in a sample 60 grains large at I = 1e-3).
+  double consolidation_mismatch = 0;  // -
+  double consolidation_error = 0;     // the larger platen's |stress / sigma3 - 1| when shearing began, -
   double overlap_max = 0;            // largest contact overlap over the smaller radius seen while shearing, -
   int grains = 0, elements = 0, membrane_disks = 0, substeps = 0;
   double dt = 0;                     // s
@@ -115,6 +122,11 @@ void analyse_curve(BiaxialResult& r);
 // ("consolidate", "shear"). Throws std::runtime_error naming the phase and the engine's reason.
 BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const BedSpec& bed_spec, Executor* ex = nullptr,
                                const std::function<void(const char*, double)>& progress = {});
+
+// Canonical text of everything that shapes a test (the sample's bed spec included) and its
+// hash (16 hex digits): equal keys mean equal tests, bit for bit.
+std::string biaxial_canonical(const BiaxialSpec& spec, const BedSpec& bed_spec);
+std::string biaxial_key(const BiaxialSpec& spec, const BedSpec& bed_spec);
 
 // The bed spec of a biaxial sample: bed_spec with the mould's width, filled to 1.5 x its height.
 BedSpec biaxial_sample_spec(const BiaxialSpec& spec, BedSpec bed_spec);

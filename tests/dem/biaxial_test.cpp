@@ -120,7 +120,11 @@ TEST(Biaxial, LoadCellReadsTheBottomPlatensForceOnceQuasiStatic) {
   const BiaxialResult r = shear(s);
   EXPECT_NEAR(r.inertial_number, 1e-3, 1e-9);
   EXPECT_NEAR(r.strain_rate, 1e-3 / (r.d50 * std::sqrt(2770 / s.spec.sigma3)), 1e-9);
-  EXPECT_LT(r.platen_mismatch, 0.01);
+  // At rest under sigma3 after consolidating, the two platens carry the same load. (While
+  // shearing, the membranes -- held at mid-height -- carry a share by friction that comes and
+  // goes: in a sample this small, a tenth or more; BiaxialResult::platen_mismatch reports it.)
+  EXPECT_LT(r.consolidation_mismatch, 0.01);
+  EXPECT_LT(r.consolidation_error, s.spec.consolidation_tolerance);
   // Consolidated to sigma3: the first sample reads a deviator of nearly zero.
   EXPECT_LT(std::fabs(r.series.front().deviator), 0.05 * s.spec.sigma3);
   EXPECT_GT(r.peak_deviator, 0.0);

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -116,6 +117,85 @@ TEST(Cli, WheelRejectsBadInputNamingIt) {
   r = run("wheel --gravity 1.63 --bed-gravity 0", true);
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("a bed settles under its own weight"), std::string::npos) << r.out;
+}
+
+}  // namespace
+
+namespace {
+
+TEST(Cli, BiaxialRunsTwoPressuresAndFitsTheEnvelope) {
+  const std::string out = testing::TempDir() + "/cli_biaxial";
+  const Result r = run("biaxial --sigma3 13e3,26e3 --width 0.0196 --height 0.04 --size-scale 4 --platen-kn 5e7 "
+                       "--inertial-number 1e-2 --max-strain 0.06 --no-bed-cache --threads 2 --format json --out " + out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"sigma3_Pa\":13000"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"sigma3_Pa\":26000"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"mohr_coulomb\":{\"cohesion_Pa\":"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"inertial_number\":0.01"), std::string::npos) << r.out;
+  FILE* f = std::fopen((out + "/series_26000.csv").c_str(), "rb");
+  ASSERT_NE(f, nullptr) << "no series written";
+  std::fclose(f);
+}
+
+TEST(Cli, BiaxialRejectsBadInputNamingIt) {
+  Result r = run("biaxial --sigma3 26e3,-5", true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("--sigma3: -5 Pa must be > 0"), std::string::npos) << r.out;
+  r = run("biaxial --inertial-number 0.5", true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("inertial_number = 0.5"), std::string::npos) << r.out;
+  r = run("biaxial --bond-stiffness 0", true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("bond stiffness"), std::string::npos) << r.out;
+}
+
+}  // namespace
+
+namespace {
+
+TEST(Cli, CalibrateFindsTheFrictionForATargetAndReusesItsTestsWhenAskedAgain) {
+  const std::string dir = testing::TempDir() + "/cli_calibrate";
+  std::filesystem::create_directories(dir);
+  const std::string file = dir + "/tiny.toml", db = dir + "/cal.db";
+  std::remove(db.c_str());
+  FILE* f = std::fopen(file.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  std::fputs("[calibration]\nname = \"tiny\"\nsigma3 = [10e3, 50e3]\nwidth = 0.0196\nheight = 0.04\ninertial_number = 1e-2\n"
+             "max_strain = 0.06\nplaten_kn = 5e7\n[targets]\nfriction_angle = 18.0\n[search]\nfriction = [0.1, 0.5]\n",
+             f);
+  std::fclose(f);
+  const Result r = run("calibrate " + file + " --db " + db + " --format json --threads 2");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"tests_run\":6"), std::string::npos) << r.out;
+  // The proposal lies between the design's frictions, where the surface meets the target.
+  const auto at = r.out.find("\"proposed\":{\"friction\":");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  const double mu = std::stod(r.out.substr(at + 23));
+  EXPECT_GT(mu, 0.1);
+  EXPECT_LT(mu, 0.5);
+  const Result again = run("calibrate " + file + " --db " + db + " --format json");
+  ASSERT_EQ(again.code, 0) << again.out;
+  EXPECT_NE(again.out.find("\"tests_run\":0,\"tests_reused\":6"), std::string::npos) << again.out;
+}
+
+TEST(Cli, CalibrateRejectsBadFilesNamingTheKey) {
+  const std::string dir = testing::TempDir() + "/cli_calibrate_bad";
+  std::filesystem::create_directories(dir);
+  const auto check = [&](const std::string& text, const std::string& expect) {
+    const std::string file = dir + "/bad.toml";
+    FILE* f = std::fopen(file.c_str(), "w");
+    std::fputs(text.c_str(), f);
+    std::fclose(f);
+    const Result r = run("calibrate " + file + " --db " + dir + "/bad.db", true);
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.out.find(expect), std::string::npos) << r.out;
+  };
+  check("[calibration]\nname = \"x\"\nsigma3 = [1e4, 2e4]\n[targets]\nfriction_angle = 30\n[search]\nfricton = [0.1, 0.5]\n",
+        "unknown key 'fricton' in [search]");
+  check("[calibration]\nname = \"x\"\nsigma3 = [1e4, 2e4]\n[targets]\nfriction_angle = 30\n[search]\nfriction = [0.3]\n",
+        "search.friction needs two or more values");
+  check("[calibration]\nname = \"x\"\nsigma3 = [1e4]\n[targets]\nfriction_angle = 30\n", "two or more confining pressures");
+  check("[calibration]\nname = \"x\"\n[targets]\ncohesion = 280\n", "targets.friction_angle is required");
 }
 
 }  // namespace

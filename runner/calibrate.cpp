@@ -1,0 +1,397 @@
+// Calibration against a soil's strength (see calibrate.hpp).
+#include "runner/calibrate.hpp"
+
+#include <Eigen/Dense>
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+#include "db/store.hpp"
+#include "dem/text.hpp"
+#include "fitting/mohr_coulomb.hpp"
+#include "runner/fidelity.hpp"
+#include "runner/tbb_executor.hpp"
+#include "runner/text.hpp"
+
+namespace runner {
+namespace {
+
+using dem::num;
+using dem::scenes::BiaxialResult;
+using dem::scenes::BiaxialSpec;
+
+// A TOML section read key by key: every key must be known, every value in range.
+class Section {
+ public:
+  Section(const toml::table* t, std::string name, std::string source, std::vector<std::string> keys)
+      : t_(t), name_(std::move(name)), source_(std::move(source)) {
+    if (!t_) return;
+    for (const auto& [k, node] : *t_) {
+      const std::string key(k.str());
+      if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
+        std::string all;
+        for (const std::string& x : keys) all += (all.empty() ? "" : ", ") + x;
+        fail(&node, "unknown key '" + key + "' in [" + name_ + "] (keys: " + all + ")");
+      }
+    }
+  }
+  [[noreturn]] void fail(const toml::node* at, const std::string& what) const {
+    std::string where = source_;
+    if (at && at->source().begin) where += ":" + std::to_string(at->source().begin.line);
+    throw std::invalid_argument(where + ": " + what);
+  }
+  const toml::node* node(const std::string& key) const { return t_ ? t_->get(key) : nullptr; }
+  double number(const std::string& key, double fallback, double lo, double hi, const std::string& unit) const {
+    const toml::node* n = node(key);
+    if (!n) return fallback;
+    double v;
+    if (auto f = n->as_floating_point()) v = f->get();
+    else if (auto i = n->as_integer()) v = static_cast<double>(i->get());
+    else fail(n, name_ + "." + key + " must be a number" + (unit.empty() ? "" : " (" + unit + ")"));
+    if (!(v >= lo && v <= hi)) fail(n, name_ + "." + key + " = " + num(v) + " must be within [" + num(lo) + ", " + num(hi) + "]" + (unit.empty() ? "" : " " + unit));
+    return v;
+  }
+  std::vector<double> numbers(const std::string& key, std::vector<double> fallback, double lo, double hi, const std::string& unit) const {
+    const toml::node* n = node(key);
+    if (!n) return fallback;
+    const toml::array* a = n->as_array();
+    if (!a || a->empty()) fail(n, name_ + "." + key + " must be a non-empty list of numbers" + (unit.empty() ? "" : " (" + unit + ")"));
+    std::vector<double> out;
+    for (const toml::node& e : *a) {
+      double v;
+      if (auto f = e.as_floating_point()) v = f->get();
+      else if (auto i = e.as_integer()) v = static_cast<double>(i->get());
+      else fail(&e, name_ + "." + key + " must hold numbers");
+      if (!(v >= lo && v <= hi)) fail(&e, name_ + "." + key + ": " + num(v) + " must be within [" + num(lo) + ", " + num(hi) + "]" + (unit.empty() ? "" : " " + unit));
+      if (std::find(out.begin(), out.end(), v) != out.end()) fail(&e, name_ + "." + key + ": " + num(v) + " is listed twice");
+      out.push_back(v);
+    }
+    return out;
+  }
+  std::string text(const std::string& key, std::string fallback, const std::vector<std::string>& choices = {}) const {
+    const toml::node* n = node(key);
+    if (!n) return fallback;
+    auto s = n->as_string();
+    if (!s) fail(n, name_ + "." + key + " must be a string");
+    std::string v = s->get();
+    if (!choices.empty() && std::find(choices.begin(), choices.end(), v) == choices.end()) {
+      std::string all;
+      for (const std::string& x : choices) all += (all.empty() ? "" : ", ") + x;
+      fail(n, name_ + "." + key + " = '" + v + "' must be one of " + all);
+    }
+    return v;
+  }
+
+ private:
+  const toml::table* t_;
+  std::string name_, source_;
+};
+
+// The least-squares surface: terms in the factors the design varies.
+struct Surface {
+  std::vector<std::string> names;
+  bool mu2 = false, roll = false, ratio = false;
+  std::vector<double> row(double mu, double mu_r, double kn_ks) const {
+    std::vector<double> r{1.0, mu};
+    if (mu2) r.push_back(mu * mu);
+    if (roll) r.push_back(mu_r);
+    if (ratio) r.push_back(std::log(kn_ks));
+    return r;
+  }
+  std::vector<double> fit(const std::vector<CalibrationPoint>& d, double CalibrationPoint::*y) const {
+    const std::size_t k = row(0, 0, 1).size();
+    Eigen::MatrixXd a(static_cast<Eigen::Index>(d.size()), static_cast<Eigen::Index>(k));
+    Eigen::VectorXd b(static_cast<Eigen::Index>(d.size()));
+    for (std::size_t i = 0; i < d.size(); ++i) {
+      const std::vector<double> r = row(d[i].friction, d[i].rolling_friction, d[i].kn_ks);
+      for (std::size_t j = 0; j < k; ++j) a(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = r[j];
+      b(static_cast<Eigen::Index>(i)) = d[i].*y;
+    }
+    const Eigen::VectorXd c = a.colPivHouseholderQr().solve(b);
+    return {c.data(), c.data() + c.size()};
+  }
+  static double eval(const std::vector<double>& c, const std::vector<double>& r) {
+    double v = 0;
+    for (std::size_t j = 0; j < c.size(); ++j) v += c[j] * r[j];
+    return v;
+  }
+};
+
+std::string csv_of(const BiaxialResult& r) {
+  std::string csv;
+  for (const auto& p : r.series) {
+    char line[200];
+    std::snprintf(line, sizeof line, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", p.axial_strain, p.deviator, p.volumetric_strain,
+                  p.bottom_stress, p.width, p.height);
+    csv += line;
+  }
+  return csv;
+}
+
+// One point of the design: its tests (reused from the store when there), the envelope, E50.
+class Runner {
+ public:
+  Runner(const CalibrationSpec& spec, db::Store& store, int threads, const std::function<void(const std::string&)>& progress)
+      : spec_(spec), store_(store), ex_(threads > 0 ? threads : default_threads()), progress_(progress) {}
+
+  CalibrationPoint run(CalibrationPoint p) {
+    std::vector<fitting::FailurePoint> peaks;
+    double e50 = 0;
+    int e50_n = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    double run_seconds = 0;
+    for (unsigned long long seed : spec_.seeds) {
+      BedOptions bo = spec_.bed;
+      bo.length = spec_.test.width;
+      bo.depth = spec_.test.height;
+      bo.friction = p.friction;
+      bo.kn = p.kn;
+      bo.ks = p.kn / p.kn_ks;
+      bo.rolling_friction = p.rolling_friction;
+      bo.seed = seed;
+      const dem::scenes::BedSpec bs = dem::scenes::biaxial_sample_spec(spec_.test, bed_spec(bo, bed_gravity_));
+      for (double s3 : spec_.sigma3) {
+        BiaxialSpec t = spec_.test;
+        t.sigma3 = s3;
+        const std::string key = dem::scenes::biaxial_key(t, bs);
+        double peak = 0, e = 0;
+        if (const auto stored = store_.biaxial_test(key)) {
+          std::map<std::string, double> v(stored->numbers.begin(), stored->numbers.end());
+          peak = v["peak_deviator_Pa"];
+          e = v["e50_Pa"];
+          ++p.reused;
+        } else {
+          if (progress_)
+            progress_("mu " + num(p.friction) + ", kn " + num(p.kn) + ", kn/ks " + num(p.kn_ks) +
+                      (p.rolling_friction > 0 ? ", mu_r " + num(p.rolling_friction) : "") + ", seed " + std::to_string(seed) +
+                      ", sigma3 " + num(s3) + " Pa");
+          const auto t1 = std::chrono::steady_clock::now();
+          const dem::scenes::Bed sample = sample_for(bs);
+          const BiaxialResult r = dem::scenes::run_biaxial_test(t, sample, bs, &ex_);
+          const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+          run_seconds += sec;
+          db::BiaxialRow row;
+          row.key = key;
+          row.spec = dem::scenes::biaxial_canonical(t, bs);
+          row.numbers = {{"sigma3_Pa", r.sigma3},
+                         {"peak_deviator_Pa", r.peak_deviator},
+                         {"strain_at_peak", r.strain_at_peak},
+                         {"e50_Pa", r.e50},
+                         {"friction_angle_deg", r.friction_angle},
+                         {"dilatancy_angle_deg", r.dilatancy_angle},
+                         {"strain_rate_per_s", r.strain_rate},
+                         {"inertial_number", r.inertial_number},
+                         {"void_ratio", r.void_ratio},
+                         {"platen_mismatch", r.platen_mismatch},
+                         {"elements", static_cast<double>(r.elements)},
+                         {"seconds", sec}};
+          row.series = csv_of(r);
+          store_.put_biaxial_test(row);
+          peak = r.peak_deviator;
+          e = r.e50;
+        }
+        ++p.tests;
+        peaks.push_back({s3, s3 + peak, "sigma3 = " + num(s3) + " Pa, seed " + std::to_string(seed)});
+        if (s3 == reference() && std::isfinite(e)) e50 += e, ++e50_n;
+      }
+    }
+    (void)t0;
+    const fitting::MohrCoulombFit mc = fitting::fit_mohr_coulomb(peaks);
+    p.cohesion = mc.cohesion;
+    p.cohesion_se = mc.cohesion_se;
+    p.friction_angle = mc.friction_angle;
+    p.friction_angle_se = mc.friction_angle_se;
+    p.e50 = e50_n > 0 ? e50 / e50_n : std::numeric_limits<double>::quiet_NaN();
+    p.pi_e = p.e50 / p.kn;
+    p.pi_c = p.cohesion / reference();
+    p.seconds = run_seconds;
+    return p;
+  }
+
+  double reference() const {
+    if (spec_.reference_sigma3 > 0) return spec_.reference_sigma3;
+    std::vector<double> s = spec_.sigma3;
+    std::sort(s.begin(), s.end());
+    return s[s.size() / 2];
+  }
+
+ private:
+  // Samples are kept in the store's beds table by key: a sample serves every pressure.
+  dem::scenes::Bed sample_for(const dem::scenes::BedSpec& bs) {
+    const std::string key = dem::scenes::bed_key(bs);
+    if (const auto bytes = store_.bed(key)) {
+      try {
+        dem::scenes::Bed b = dem::scenes::Bed::load(*bytes);
+        if (b.key == key) return b;
+      } catch (const std::exception&) {
+        // rebuilt below and replaced
+      }
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    dem::scenes::Bed b = dem::scenes::generate_bed(bs, &ex_);
+    if (!b.stats.settled) throw std::runtime_error(dem::scenes::not_settled_message(b.stats, bs));
+    store_.put_bed(key, dem::scenes::bed_canonical(bs), b.save(), b.stats.elements,
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    return b;
+  }
+
+  const CalibrationSpec& spec_;
+  db::Store& store_;
+  TbbExecutor ex_;
+  std::function<void(const std::string&)> progress_;
+  double bed_gravity_ = 9.81;
+};
+
+}  // namespace
+
+CalibrationSpec parse_calibration(const std::string& text, const std::string& source) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    throw std::invalid_argument(source + ":" + std::to_string(e.source().begin.line) + ": TOML syntax: " + std::string(e.description()));
+  }
+  const std::vector<std::string> sections{"calibration", "targets", "search", "grain"};
+  for (const auto& [k, node] : root) {
+    const std::string name(k.str());
+    if (std::find(sections.begin(), sections.end(), name) == sections.end() || !node.is_table())
+      throw std::invalid_argument(source + ": unknown section [" + name + "] (sections: calibration, targets, search, grain)");
+  }
+  CalibrationSpec s;
+  s.source = source;
+  const Section cal(root["calibration"].as_table(), "calibration", source,
+                    {"name", "description", "fidelity", "sigma3", "reference_sigma3", "seeds", "width", "height", "inertial_number",
+                     "max_strain", "platen_kn", "shape_model"});
+  if (!root["calibration"].as_table()) throw std::invalid_argument(source + ": the [calibration] section with a name is required");
+  s.name = cal.text("name", "");
+  if (s.name.empty()) cal.fail(root["calibration"].as_table(), "calibration.name is required");
+  s.description = cal.text("description", "");
+  s.fidelity = cal.text("fidelity", "draft", {"draft", "standard", "paper"});
+  s.sigma3 = cal.numbers("sigma3", s.sigma3, 1, 1e8, "Pa");
+  if (s.sigma3.size() < 2) cal.fail(cal.node("sigma3"), "calibration.sigma3 needs two or more confining pressures for the envelope");
+  s.reference_sigma3 = cal.number("reference_sigma3", 0, 0, 1e8, "Pa");
+  if (s.reference_sigma3 > 0 && std::find(s.sigma3.begin(), s.sigma3.end(), s.reference_sigma3) == s.sigma3.end())
+    cal.fail(cal.node("reference_sigma3"), "calibration.reference_sigma3 = " + num(s.reference_sigma3) + " must be one of sigma3");
+  s.seeds.clear();
+  for (double v : cal.numbers("seeds", {1}, 1, 1e15, "")) s.seeds.push_back(static_cast<unsigned long long>(v));
+  s.test.width = cal.number("width", s.test.width, 1e-3, 1, "m");
+  s.test.height = cal.number("height", s.test.height, 1e-3, 2, "m");
+  s.test.inertial_number = cal.number("inertial_number", s.test.inertial_number, 1e-6, 0.1, "");
+  s.test.max_strain = cal.number("max_strain", s.test.max_strain, 0.01, 0.4, "");
+  s.test.platen_kn = cal.number("platen_kn", s.test.platen_kn, 1, 1e13, "N/m per m");
+  s.bed.shape_model = cal.text("shape_model", "clump", {"clump", "disk"});
+  s.bed.size_scale = fidelity(s.fidelity).size_scale;
+  const Section grain(root["grain"].as_table(), "grain", source, {"density", "damping", "size_scale"});
+  s.bed.density = grain.number("density", s.bed.density, 1, 1e5, "kg/m^3");
+  s.bed.damping = grain.number("damping", s.bed.damping, 0, 0.999, "");
+  s.bed.size_scale = grain.number("size_scale", s.bed.size_scale, 0.01, 100, "");
+  s.bed.wall_friction = 0;  // the mould: frictionless sides
+  const Section tg(root["targets"].as_table(), "targets", source, {"cohesion", "friction_angle", "e50"});
+  if (!tg.node("friction_angle")) throw std::invalid_argument(source + ": targets.friction_angle is required (degrees)");
+  s.cohesion = tg.number("cohesion", 0, -1e9, 1e9, "Pa");
+  s.friction_angle = tg.number("friction_angle", 0, 0.1, 80, "degrees");
+  s.e50 = tg.number("e50", 0, 0, 1e12, "Pa");
+  const Section se(root["search"].as_table(), "search", source, {"friction", "kn", "kn_ks", "rolling_friction"});
+  s.friction = se.numbers("friction", s.friction, 0, 10, "");
+  if (s.friction.size() < 2) se.fail(se.node("friction"), "search.friction needs two or more values to find the friction that fits");
+  s.kn = se.numbers("kn", s.kn, 1, 1e13, "N/m per m");
+  s.kn_ks = se.numbers("kn_ks", s.kn_ks, 0.01, 100, "");
+  s.rolling_friction = se.numbers("rolling_friction", s.rolling_friction, 0, 10, "");
+  if (s.bed.shape_model == "clump" && (s.rolling_friction.size() > 1 || s.rolling_friction[0] > 0))
+    se.fail(se.node("rolling_friction"), "search.rolling_friction is for shape_model = \"disk\" (clumps resist rolling by their shape)");
+  std::sort(s.friction.begin(), s.friction.end());
+  dem::scenes::validate(s.test);
+  return s;
+}
+
+CalibrationSpec load_calibration(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw std::invalid_argument(path + ": cannot read the calibration file");
+  std::ostringstream o;
+  o << f.rdbuf();
+  return parse_calibration(o.str(), path);
+}
+
+CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_path, int threads,
+                            const std::function<void(const std::string&)>& progress) {
+  db::Store store = db::Store::open(db_path, true);
+  Runner runner(spec, store, threads, progress);
+  CalibrationResult out;
+  for (double mu : spec.friction)
+    for (double kn : spec.kn)
+      for (double ratio : spec.kn_ks)
+        for (double mu_r : spec.rolling_friction) {
+          CalibrationPoint p;
+          p.friction = mu, p.kn = kn, p.kn_ks = ratio, p.rolling_friction = mu_r;
+          out.design.push_back(runner.run(p));
+          out.tests_run += out.design.back().tests - out.design.back().reused;
+          out.tests_reused += out.design.back().reused;
+        }
+  Surface sf;
+  sf.mu2 = spec.friction.size() >= 3;
+  sf.roll = spec.rolling_friction.size() >= 2;
+  sf.ratio = spec.kn_ks.size() >= 2;
+  out.terms = {"1", "mu"};
+  if (sf.mu2) out.terms.push_back("mu^2");
+  if (sf.roll) out.terms.push_back("mu_r");
+  if (sf.ratio) out.terms.push_back("ln(kn/ks)");
+  out.phi_coef = sf.fit(out.design, &CalibrationPoint::friction_angle);
+  out.pi_c_coef = sf.fit(out.design, &CalibrationPoint::pi_c);
+  const bool stiff = spec.e50 > 0;
+  if (stiff) {
+    for (const CalibrationPoint& p : out.design)
+      if (!std::isfinite(p.pi_e))
+        throw std::runtime_error("calibrate: the test at friction " + num(p.friction) + " has no E50 (its curve starts above half its peak): shear more slowly or drop the e50 target");
+    out.pi_e_coef = sf.fit(out.design, &CalibrationPoint::pi_e);
+  }
+  double ss = 0;
+  for (const CalibrationPoint& p : out.design) {
+    const double e = Surface::eval(out.phi_coef, sf.row(p.friction, p.rolling_friction, p.kn_ks)) - p.friction_angle;
+    ss += e * e;
+  }
+  out.phi_rmse = std::sqrt(ss / static_cast<double>(out.design.size()));
+
+  // phi(mu) at the other factors' first values, solved for the target inside the design's range.
+  const double mu_r = spec.rolling_friction.front(), ratio = spec.kn_ks.front();
+  const auto phi_at = [&](double mu) { return Surface::eval(out.phi_coef, sf.row(mu, mu_r, ratio)); };
+  const double lo = spec.friction.front(), hi = spec.friction.back();
+  double flo = phi_at(lo) - spec.friction_angle, fhi = phi_at(hi) - spec.friction_angle;
+  if (flo * fhi > 0)
+    throw std::runtime_error("calibrate: friction_angle " + num(spec.friction_angle) + " deg lies outside what the design reaches (" +
+                             num(phi_at(lo)) + " to " + num(phi_at(hi)) + " deg for friction " + num(lo) + " to " + num(hi) +
+                             " on the surface): widen search.friction");
+  double a = lo, b = hi;
+  for (int it = 0; it < 100; ++it) {
+    const double m = 0.5 * (a + b), fm = phi_at(m) - spec.friction_angle;
+    if ((fm < 0) == (flo < 0)) a = m, flo = fm;
+    else b = m;
+  }
+  CalibrationPoint prop;
+  prop.friction = 0.5 * (a + b);
+  prop.kn_ks = ratio;
+  prop.rolling_friction = mu_r;
+  const std::vector<double> row = sf.row(prop.friction, mu_r, ratio);
+  prop.kn = spec.kn.front();
+  if (stiff) {
+    const double pi_e = Surface::eval(out.pi_e_coef, row);
+    if (!(pi_e > 0)) throw std::runtime_error("calibrate: the surface gives E50 / kn = " + num(pi_e) + " at the proposed friction: widen the design");
+    prop.kn = spec.e50 / pi_e;
+  }
+  out.proposed = prop;
+  out.predicted_friction_angle = phi_at(prop.friction);
+  out.predicted_cohesion = Surface::eval(out.pi_c_coef, row) * runner.reference();
+  out.predicted_e50 = stiff ? Surface::eval(out.pi_e_coef, row) * prop.kn : std::numeric_limits<double>::quiet_NaN();
+  out.achieved = runner.run(prop);
+  out.tests_run += out.achieved.tests - out.achieved.reused;
+  out.tests_reused += out.achieved.reused;
+  return out;
+}
+
+}  // namespace runner

@@ -1,0 +1,72 @@
+// Calibration of the contact micro-parameters against a soil's strength (PAPER.md §2.3):
+// biaxial tests over a design of micro-parameters, a response surface in the dimensionless
+// groups of the dimensional analysis, the parameters that hit the targets, and a fresh run
+// that verifies them. Every test goes through the store's biaxial_tests table by key, so a
+// calibration that stops resumes where it was and one that asks for a test already run
+// reuses it.
+//
+// Dimensionless groups (the paper's Buckingham analysis; its exact forms are garbled, these
+// are the project's): with 2D stiffnesses in N/m per m (= Pa),
+//   Pi_E = E50 / kn          stiffness group: the sample's modulus over the contact stiffness
+//   Pi_c = c / sigma_ref     strength group: cohesion over the reference confining pressure
+//   Pi_3 = kn / ks           stiffness ratio
+//   Pi_4 = mu                friction (and mu_r, rolling friction, for disks)
+// plus phi, dimensionless already. With sigma_ref / kn small (rigid grains), phi, Pi_c and
+// Pi_E depend on Pi_3 and Pi_4 only: the surface is fitted in them, and kn follows from the
+// E50 target as kn = E50 / Pi_E.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "dem/scenes/biaxial.hpp"
+#include "runner/scene_options.hpp"
+
+namespace runner {
+
+struct CalibrationSpec {
+  std::string name, description, fidelity = "draft", source;
+  dem::scenes::BiaxialSpec test;  // sigma3 is set per test
+  BedOptions bed;                 // the grains; friction, kn, ks, rolling friction come from the design
+  std::vector<double> sigma3{13e3, 26e3, 52e3};  // Pa
+  double reference_sigma3 = 0;    // Pa, where E50 is compared (0 = the middle of sigma3)
+  std::vector<unsigned long long> seeds{1};
+  // Targets; a stiffness target of 0 leaves kn at its first design value.
+  double cohesion = 0, friction_angle = 0, e50 = 0;  // Pa, degrees, Pa
+  // The design: every combination of these is a point.
+  std::vector<double> friction{0.1, 0.3, 0.6}, kn{5e7}, kn_ks{1.0}, rolling_friction{0.0};
+};
+
+// Throws std::invalid_argument naming the file, line and key.
+CalibrationSpec parse_calibration(const std::string& text, const std::string& source);
+CalibrationSpec load_calibration(const std::string& path);
+
+struct CalibrationPoint {
+  double friction = 0, kn = 0, kn_ks = 1, rolling_friction = 0;
+  // Measured: Mohr-Coulomb through every test's peak (all pressures and seeds), E50 at the
+  // reference pressure (mean over the seeds), and the groups.
+  double cohesion = 0, cohesion_se = 0, friction_angle = 0, friction_angle_se = 0, e50 = 0;
+  double pi_e = 0, pi_c = 0;
+  double seconds = 0;  // of the tests run now (0 when all were reused)
+  int tests = 0, reused = 0;
+};
+
+struct CalibrationResult {
+  std::vector<CalibrationPoint> design;
+  // The surface: phi, Pi_c and Pi_E as least-squares polynomials in the design's factors.
+  std::vector<std::string> terms;          // "1", "mu", "mu^2", "mu_r", "ln(kn/ks)"
+  std::vector<double> phi_coef, pi_c_coef, pi_e_coef;
+  double phi_rmse = 0;                     // of the surface at the design points, degrees
+  CalibrationPoint proposed;               // the parameters that hit the targets on the surface ...
+  double predicted_cohesion = 0, predicted_friction_angle = 0, predicted_e50 = 0;
+  CalibrationPoint achieved;               // ... and what a fresh run of them gives
+  int tests_run = 0, tests_reused = 0;
+};
+
+// Runs (or reuses) the design and the verification through the store at db_path.
+// progress(line) says what runs. Throws std::runtime_error when the targets lie outside what
+// the design reaches (naming the range and the key to widen).
+CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_path, int threads,
+                            const std::function<void(const std::string&)>& progress = {});
+
+}  // namespace runner

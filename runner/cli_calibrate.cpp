@@ -1,0 +1,152 @@
+// `regolith calibrate FILE`: the contact micro-parameters that give a soil's strength.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "runner/calibrate.hpp"
+#include "runner/cli.hpp"
+#include "runner/files.hpp"
+#include "runner/json.hpp"
+
+namespace runner {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CalibrateCommand {
+  std::string file, db = "regolith.db", out, format = "table";
+  int threads = 0;
+};
+
+void point_json(Json& j, const CalibrationPoint& p) {
+  j.begin_object()
+      .field("friction", p.friction)
+      .field("kn_N_per_m_per_m", p.kn)
+      .field("kn_ks", p.kn_ks)
+      .field("rolling_friction", p.rolling_friction)
+      .field("cohesion_Pa", p.cohesion)
+      .field("cohesion_se_Pa", p.cohesion_se)
+      .field("friction_angle_deg", p.friction_angle)
+      .field("friction_angle_se_deg", p.friction_angle_se)
+      .field("e50_Pa", p.e50)
+      .field("pi_e", p.pi_e)
+      .field("pi_c", p.pi_c)
+      .field("tests", p.tests)
+      .field("reused", p.reused)
+      .field("seconds", p.seconds)
+      .end_object();
+}
+
+std::string point_line(const CalibrationPoint& p) {
+  char b[300];
+  std::snprintf(b, sizeof b, "  mu %-6.4g kn %-9.3g kn/ks %-5.3g%s  phi %6.2f deg  c %8.4g kPa  E50 %8.4g MPa  (%d tests, %d reused, %.0f s)",
+                p.friction, p.kn, p.kn_ks, p.rolling_friction > 0 ? (" mu_r " + std::to_string(p.rolling_friction)).c_str() : "",
+                p.friction_angle, p.cohesion / 1e3, p.e50 / 1e6, p.tests, p.reused, p.seconds);
+  return b;
+}
+
+void run_calibrate(const CalibrateCommand& c) {
+  const CalibrationSpec spec = load_calibration(c.file);
+  const bool quiet = c.format == "json";
+  const CalibrationResult r = calibrate(spec, c.db, c.threads, [&](const std::string& what) {
+    if (!quiet) std::fprintf(stderr, "biaxial test: %s\n", what.c_str());
+  });
+  Json j;
+  j.begin_object().field("calibration", spec.name).field("fidelity", spec.fidelity).field("size_scale", spec.bed.size_scale);
+  j.key("targets").begin_object().field("cohesion_Pa", spec.cohesion).field("friction_angle_deg", spec.friction_angle);
+  j.field("e50_Pa", spec.e50 > 0 ? spec.e50 : std::nan("")).end_object();
+  j.key("design").begin_array();
+  for (const CalibrationPoint& p : r.design) point_json(j, p);
+  j.end_array();
+  j.key("surface").begin_object();
+  j.key("terms").begin_array();
+  for (const std::string& t : r.terms) j.value(t);
+  j.end_array();
+  const auto coefs = [&](const char* key, const std::vector<double>& v) {
+    j.key(key).begin_array();
+    for (double x : v) j.value(x);
+    j.end_array();
+  };
+  coefs("friction_angle_deg", r.phi_coef);
+  coefs("pi_c", r.pi_c_coef);
+  coefs("pi_e", r.pi_e_coef);
+  j.field("friction_angle_rmse_deg", r.phi_rmse).end_object();
+  j.key("proposed");
+  point_json(j, r.proposed);
+  j.key("predicted")
+      .begin_object()
+      .field("cohesion_Pa", r.predicted_cohesion)
+      .field("friction_angle_deg", r.predicted_friction_angle)
+      .field("e50_Pa", r.predicted_e50)
+      .end_object();
+  j.key("achieved");
+  point_json(j, r.achieved);
+  j.field("tests_run", r.tests_run).field("tests_reused", r.tests_reused).end_object();
+  if (!c.out.empty()) {
+    fs::create_directories(c.out);
+    std::string csv = "friction,kn,kn_ks,rolling_friction,cohesion_Pa,cohesion_se_Pa,friction_angle_deg,friction_angle_se_deg,e50_Pa,pi_e,pi_c\n";
+    for (const CalibrationPoint& p : r.design) {
+      char line[400];
+      std::snprintf(line, sizeof line, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", p.friction, p.kn, p.kn_ks,
+                    p.rolling_friction, p.cohesion, p.cohesion_se, p.friction_angle, p.friction_angle_se, p.e50, p.pi_e, p.pi_c);
+      csv += line;
+    }
+    write_file_atomic(fs::path(c.out) / "design.csv", csv);
+    write_file_atomic(fs::path(c.out) / "calibration.json", j.str() + "\n");
+  }
+  if (quiet) {
+    std::printf("%s\n", j.str().c_str());
+    return;
+  }
+  std::printf("calibration %s: fidelity %s (grain size x %.3g), sigma3 ", spec.name.c_str(), spec.fidelity.c_str(), spec.bed.size_scale);
+  for (double s : spec.sigma3) std::printf("%.4g ", s / 1e3);
+  std::printf("kPa, %zu seed(s)\n  targets: c %.4g kPa, phi %.2f deg", spec.seeds.size(), spec.cohesion / 1e3, spec.friction_angle);
+  if (spec.e50 > 0) std::printf(", E50 %.4g MPa", spec.e50 / 1e6);
+  std::printf("\ndesign (Mohr-Coulomb through every peak; E50 at the reference pressure):\n");
+  for (const CalibrationPoint& p : r.design) std::printf("%s\n", point_line(p).c_str());
+  std::printf("surface: phi = ");
+  for (std::size_t k = 0; k < r.terms.size(); ++k) std::printf("%s%.4g %s", k ? " + " : "", r.phi_coef[k], r.terms[k].c_str());
+  std::printf(" (rmse %.2g deg at the design points)\n", r.phi_rmse);
+  std::printf("proposed: mu %.4g, kn %.4g N/m per m, kn/ks %.3g%s\n", r.proposed.friction, r.proposed.kn, r.proposed.kn_ks,
+              r.proposed.rolling_friction > 0 ? (", mu_r " + std::to_string(r.proposed.rolling_friction)).c_str() : "");
+  std::printf("  predicted: phi %.2f deg, c %.4g kPa", r.predicted_friction_angle, r.predicted_cohesion / 1e3);
+  if (std::isfinite(r.predicted_e50)) std::printf(", E50 %.4g MPa", r.predicted_e50 / 1e6);
+  std::printf("\nverified by a fresh run:\n%s\n", point_line(r.achieved).c_str());
+  const auto se = [](double v) { return std::isfinite(v) ? " ± " + std::to_string(v).substr(0, 6) : std::string(); };
+  std::printf("  achieved phi %.2f%s deg against %.2f; c %.4g%s kPa against %.4g", r.achieved.friction_angle,
+              se(r.achieved.friction_angle_se).c_str(), spec.friction_angle, r.achieved.cohesion / 1e3,
+              se(r.achieved.cohesion_se / 1e3).c_str(), spec.cohesion / 1e3);
+  if (spec.e50 > 0) std::printf("; E50 %.4g MPa against %.4g", r.achieved.e50 / 1e6, spec.e50 / 1e6);
+  std::printf("\n  %d tests run, %d reused from %s\n", r.tests_run, r.tests_reused, c.db.c_str());
+}
+
+}  // namespace
+
+void add_calibrate_command(CLI::App& app) {
+  auto c = std::make_shared<CalibrateCommand>();
+  CLI::App* cmd = app.add_subcommand(
+      "calibrate",
+      "Find the contact micro-parameters that give a soil's strength (PAPER.md §2.3): biaxial tests over a\n"
+      "design of friction mu, stiffness kn, kn/ks (and rolling friction for disks) at several confining\n"
+      "pressures; the Mohr-Coulomb c and phi of each point; a least-squares surface of phi, c / sigma_ref and\n"
+      "E50 / kn in mu, kn/ks and mu_r; the parameters where it meets the targets; a fresh run of them. Every\n"
+      "test is kept in the store (table biaxial_tests) by key: a stopped calibration resumes, and a test\n"
+      "asked for again is reused.\n\n"
+      "The file (TOML):\n"
+      "  [calibration] name, description, fidelity (draft | standard | paper: the grain size), sigma3 = [Pa, ...],\n"
+      "                reference_sigma3, seeds, width, height, inertial_number, max_strain, platen_kn, shape_model\n"
+      "  [targets]     friction_angle (deg, required), cohesion (Pa), e50 (Pa; 0 = keep kn)\n"
+      "  [search]      friction = [...], kn = [...], kn_ks = [...], rolling_friction = [...] (disks)\n"
+      "  [grain]       density, damping, size_scale\n"
+      "Example: studies/calibrate_table2.toml");
+  cmd->add_option("file", c->file, "calibration file (TOML)")->required();
+  cmd->add_option("--db", c->db, "store that keeps the tests")->capture_default_str();
+  cmd->add_option("--threads", c->threads, "worker threads (0 = all cores)")->capture_default_str();
+  cmd->add_option("--out", c->out, "write design.csv and calibration.json to this folder");
+  cmd->add_option("--format", c->format, "table or json")->check(CLI::IsMember({"table", "json"}))->capture_default_str();
+  cmd->callback([c] { run_calibrate(*c); });
+}
+
+}  // namespace runner
