@@ -205,7 +205,8 @@ World World::load(std::span<const std::uint8_t> bytes) {
   ok = ok && static_cast<int>(w.def_.mass_model) <= 1;
   const std::size_t nbond = w.bond_a_.size();
   for (const auto* v : {&w.bond_k_, &w.bond_zeta_, &w.bond_c_, &w.bond_rest_}) ok = ok && v->size() == nbond;
-  ok = ok && w.bond_b_.size() == nbond && w.substeps_ >= 1;
+  ok = ok && w.bond_b_.size() == nbond && w.substeps_ >= 1 && w.substeps_ <= 100000000;
+  ok = ok && w.def_.bond_safety > 0 && w.def_.bond_safety < 1;
   ok = ok && (nbond == 0 ? w.bsub_.empty() && w.bond_fx_.empty() && w.bond_fy_.empty()
                          : w.bsub_.size() == nb && w.bond_fx_.size() == nb && w.bond_fy_.size() == nb);
   for (std::size_t k = 0; ok && k < nbond; ++k) ok = w.bond_a_[k] < nb && w.bond_b_[k] < nb;

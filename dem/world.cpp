@@ -198,8 +198,9 @@ int World::add_bond(int body_a, int body_b, double stiffness, double damping_rat
   bond_rest_.push_back(rest);
   bsub_[a] = bsub_[b] = 1;
   index_bonds();
-  need_rebuild_ = true;  // the two bodies' contact, if any, goes
-  prepared_ = false;     // substeps and dashpots follow from the bonds
+  need_rebuild_ = true;   // the two bodies' contact, if any, goes
+  forces_valid_ = false;  // and with it its force; the bond's comes in
+  prepared_ = false;      // substeps and dashpots follow from the bonds
   return bond_count() - 1;
 }
 
@@ -212,6 +213,8 @@ void World::exclude_contact(int body_a, int body_b) {
   excl_b_.push_back(static_cast<std::uint32_t>(body_b));
   index_bonds();
   need_rebuild_ = true;
+  forces_valid_ = false;  // their contact's force goes
+  prepared_ = false;
 }
 
 void World::index_bonds() {
@@ -361,8 +364,10 @@ void World::damp_local(double alpha) {
     const std::uint8_t f = bfix_[b];
     const double gm = (f & kNoGravity) ? 0.0 : bm_[b];
     const double ex = bex_.empty() ? 0.0 : bex_[b], ey = bey_.empty() ? 0.0 : bey_[b];
-    if (!(f & kFixVx)) removed += reduce(bvx_[b], bfx_[b] + gm * def_.gx + ex, binv_m_[b]);
-    if (!(f & kFixVy)) removed += reduce(bvy_[b], bfy_[b] + gm * def_.gy + ey, binv_m_[b]);
+    const bool bonds = !bsub_.empty() && bsub_[b];  // their bond forces are part of the net force
+    const double bx = bonds ? bond_fx_[b] : 0.0, by = bonds ? bond_fy_[b] : 0.0;
+    if (!(f & kFixVx)) removed += reduce(bvx_[b], bfx_[b] + bx + gm * def_.gx + ex, binv_m_[b]);
+    if (!(f & kFixVy)) removed += reduce(bvy_[b], bfy_[b] + by + gm * def_.gy + ey, binv_m_[b]);
     if (!(f & kFixOmega)) removed_r += reduce(bw_[b], btq_[b], 1.0 / bi_[b]);
   }
   energy_.kinetic_translational = std::max(0.0, energy_.kinetic_translational - removed);
@@ -625,6 +630,7 @@ double World::mechanical_energy_now() const {
 
 void World::prepare() {
   if (prepared_) return;
+  index_bonds();
   compute_dt();
   if (skin_ <= 0 || def_.skin > 0) {
     if (def_.skin > 0) {
@@ -640,11 +646,14 @@ void World::prepare() {
   for (const PairParams& p : materials_.pairs()) rolling_on_ |= p.rolling != RollingModel::none && p.rolling_friction > 0;
   const bool first = !balance_started_;
   need_rebuild_ = true;
-  index_bonds();
   rebuild();
   if (!forces_valid_) {
+    // Contacts and bonds that came or went since the last step change the elastic energy
+    // without work: the balance is rebased over them.
+    const double before = balance_started_ ? mechanical_energy_now() : 0.0;
     if (!bond_a_.empty()) bond_forces();
     compute_forces(false), gather(false);
+    rebase_energy(before);
   }
   prepared_ = true;
   const double e = mechanical_energy_now();

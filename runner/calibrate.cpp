@@ -124,17 +124,6 @@ struct Surface {
   }
 };
 
-std::string csv_of(const BiaxialResult& r) {
-  std::string csv;
-  for (const auto& p : r.series) {
-    char line[200];
-    std::snprintf(line, sizeof line, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", p.axial_strain, p.deviator, p.volumetric_strain,
-                  p.bottom_stress, p.width, p.height);
-    csv += line;
-  }
-  return csv;
-}
-
 // One point of the design: its tests (reused from the store when there), the envelope, E50.
 class Runner {
  public:
@@ -162,7 +151,8 @@ class Runner {
         t.sigma3 = s3;
         const std::string key = dem::scenes::biaxial_key(t, bs);
         double peak = 0, e = 0;
-        if (const auto stored = store_.biaxial_test(key)) {
+        const auto stored = store_.biaxial_test(key);
+        if (stored && stored->spec == dem::scenes::biaxial_canonical(t, bs)) {
           std::map<std::string, double> v(stored->numbers.begin(), stored->numbers.end());
           peak = v["peak_deviator_Pa"];
           e = v["e50_Pa"];
@@ -192,7 +182,7 @@ class Runner {
                          {"platen_mismatch", r.platen_mismatch},
                          {"elements", static_cast<double>(r.elements)},
                          {"seconds", sec}};
-          row.series = csv_of(r);
+          row.series = dem::scenes::series_csv(r, false);
           store_.put_biaxial_test(row);
           peak = r.peak_deviator;
           e = r.e50;
@@ -280,7 +270,10 @@ CalibrationSpec parse_calibration(const std::string& text, const std::string& so
   if (s.reference_sigma3 > 0 && std::find(s.sigma3.begin(), s.sigma3.end(), s.reference_sigma3) == s.sigma3.end())
     cal.fail(cal.node("reference_sigma3"), "calibration.reference_sigma3 = " + num(s.reference_sigma3) + " must be one of sigma3");
   s.seeds.clear();
-  for (double v : cal.numbers("seeds", {1}, 1, 1e15, "")) s.seeds.push_back(static_cast<unsigned long long>(v));
+  for (double v : cal.numbers("seeds", {1}, 1, 1e15, "")) {
+    if (v != std::floor(v)) cal.fail(cal.node("seeds"), "calibration.seeds: " + num(v) + " must be a whole number");
+    s.seeds.push_back(static_cast<unsigned long long>(v));
+  }
   s.test.width = cal.number("width", s.test.width, 1e-3, 1, "m");
   s.test.height = cal.number("height", s.test.height, 1e-3, 2, "m");
   s.test.inertial_number = cal.number("inertial_number", s.test.inertial_number, 1e-6, 0.1, "");
@@ -362,19 +355,22 @@ CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_p
   const double mu_r = spec.rolling_friction.front(), ratio = spec.kn_ks.front();
   const auto phi_at = [&](double mu) { return Surface::eval(out.phi_coef, sf.row(mu, mu_r, ratio)); };
   const double lo = spec.friction.front(), hi = spec.friction.back();
-  double flo = phi_at(lo) - spec.friction_angle, fhi = phi_at(hi) - spec.friction_angle;
-  if (flo * fhi > 0)
+  const double flo = phi_at(lo) - spec.friction_angle, fhi = phi_at(hi) - spec.friction_angle;
+  if ((flo > 0 && fhi > 0) || (flo < 0 && fhi < 0))
     throw std::runtime_error("calibrate: friction_angle " + num(spec.friction_angle) + " deg lies outside what the design reaches (" +
                              num(phi_at(lo)) + " to " + num(phi_at(hi)) + " deg for friction " + num(lo) + " to " + num(hi) +
                              " on the surface): widen search.friction");
+  // Bisection on the sign change (a target on a design end is found there).
   double a = lo, b = hi;
-  for (int it = 0; it < 100; ++it) {
+  const bool rising = fhi >= flo;
+  for (int it = 0; it < 100 && flo != 0 && fhi != 0; ++it) {
     const double m = 0.5 * (a + b), fm = phi_at(m) - spec.friction_angle;
-    if ((fm < 0) == (flo < 0)) a = m, flo = fm;
+    if ((fm < 0) == rising) a = m;
     else b = m;
   }
+  const double mu_star = flo == 0 ? lo : fhi == 0 ? hi : 0.5 * (a + b);
   CalibrationPoint prop;
-  prop.friction = 0.5 * (a + b);
+  prop.friction = mu_star;
   prop.kn_ks = ratio;
   prop.rolling_friction = mu_r;
   const std::vector<double> row = sf.row(prop.friction, mu_r, ratio);

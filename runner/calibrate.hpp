@@ -31,7 +31,9 @@ struct CalibrationSpec {
   std::vector<double> sigma3{13e3, 26e3, 52e3};  // Pa
   double reference_sigma3 = 0;    // Pa, where E50 is compared (0 = the middle of sigma3)
   std::vector<unsigned long long> seeds{1};
-  // Targets; a stiffness target of 0 leaves kn at its first design value.
+  // Targets; a stiffness target of 0 leaves kn at its first design value. The friction angle
+  // picks mu (and E50 picks kn); no factor of the design sets the cohesion of cohesionless
+  // grains (it comes from interlocking), so the achieved c is reported against its target.
   double cohesion = 0, friction_angle = 0, e50 = 0;  // Pa, degrees, Pa
   // The design: every combination of these is a point.
   std::vector<double> friction{0.1, 0.3, 0.6}, kn{5e7}, kn_ks{1.0}, rolling_friction{0.0};

@@ -49,17 +49,6 @@ std::vector<double> parse_pressures(const std::string& text) {
   return out;
 }
 
-std::string series_csv(const dem::scenes::BiaxialResult& r) {
-  std::string csv = "axial_strain,deviator_Pa,volumetric_strain,bottom_stress_Pa,width_m,height_m\n";
-  for (const auto& p : r.series) {
-    char line[240];
-    std::snprintf(line, sizeof line, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", p.axial_strain, p.deviator, p.volumetric_strain,
-                  p.bottom_stress, p.width, p.height);
-    csv += line;
-  }
-  return csv;
-}
-
 void run_biaxial(BiaxialCommand c, const CLI::App& cmd) {
   const std::vector<double> pressures = parse_pressures(c.sigma3);
   const Fidelity& f = fidelity(c.fidelity);
@@ -152,7 +141,7 @@ void run_biaxial(BiaxialCommand c, const CLI::App& cmd) {
     for (const auto& r : results) {
       char name[64];
       std::snprintf(name, sizeof name, "series_%.6g.csv", r.sigma3);
-      write_file_atomic(fs::path(c.out) / name, series_csv(r));
+      write_file_atomic(fs::path(c.out) / name, dem::scenes::series_csv(r, true));
     }
     write_file_atomic(fs::path(c.out) / "summary.json", j.str() + "\n");
   }

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <iomanip>
 #include <sstream>
 #include <limits>
@@ -26,9 +27,12 @@ void need(bool ok, const std::string& what) {
 // Steps between updates of the membranes' and the top platen's loads, and between checks.
 constexpr int kUpdateEvery = 10;
 constexpr int kCheckEvery = 200;
-constexpr double kSmoothStrain = 0.01;
-constexpr double kRampStrain = 0.002;  // the bottom platen reaches its speed over this axial strain  // running-mean window of the curve, axial strain
+constexpr double kSmoothStrain = 0.01;  // running-mean window of the curve, axial strain
+constexpr double kRampStrain = 0.002;   // the bottom platen reaches its speed over this axial strain
 constexpr double kConsolidationDamping = 0.7;  // World::damp_local while consolidating
+// Part of every test's key: raised with any change to this file that changes results, so a
+// store does not hand back tests run by older code.
+constexpr int kSceneVersion = 1;
 
 class Rig {
  public:
@@ -256,7 +260,7 @@ std::string biaxial_canonical(const BiaxialSpec& s, const BedSpec& bed) {
   std::ostringstream o;
   o << std::setprecision(17);
   const MembraneDef& m = s.membrane;
-  o << "biaxial=1;width=" << s.width << ";height=" << s.height << ";sigma3=" << s.sigma3 << ";membrane=" << m.radius << ':'
+  o << "biaxial=" << kSceneVersion << ";width=" << s.width << ";height=" << s.height << ";sigma3=" << s.sigma3 << ";membrane=" << m.radius << ':'
     << m.density << ':' << m.kn << ':' << m.ks << ':' << m.friction << ':' << m.damping_ratio << ':' << m.bond_stiffness << ':'
     << m.bond_damping << ";membrane_disks=" << s.membrane_disks << ";platen_kn=" << s.platen_kn << ";rate=" << s.inertial_number
     << ':' << s.strain_rate << ";max_strain=" << s.max_strain << ";consolidation=" << s.consolidation_tolerance << ':'
@@ -281,6 +285,17 @@ BedSpec biaxial_sample_spec(const BiaxialSpec& spec, BedSpec bed) {
   bed.grading_surface = bed.grading_bottom = 1.0;
   bed.charge = ChargeSpec{};
   return bed;
+}
+
+std::string series_csv(const BiaxialResult& r, bool header) {
+  std::string csv = header ? "axial_strain,deviator_Pa,volumetric_strain,bottom_stress_Pa,width_m,height_m\n" : "";
+  for (const BiaxialSample& p : r.series) {
+    char line[240];
+    std::snprintf(line, sizeof line, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", p.axial_strain, p.deviator, p.volumetric_strain,
+                  p.bottom_stress, p.width, p.height);
+    csv += line;
+  }
+  return csv;
 }
 
 void analyse_curve(BiaxialResult& r) {
@@ -341,8 +356,6 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
   r.grains = rig.grains_;
   r.elements = rig.elements_;
   r.membrane_disks = rig.membrane_disks_;
-  r.dt = w.dt();
-  r.substeps = w.substeps();
   r.d50 = rig.d50_;
   r.strain_rate = rig.strain_rate_;
 
@@ -369,7 +382,7 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
     const double err_top = std::fabs(rig.top_force() / target - 1), err_bottom = std::fabs(rig.bottom_force() / target - 1);
     err = std::max(err_top, err_bottom);
     good = err < spec.consolidation_tolerance ? good + 1 : 0;
-    if (good == 1) sum_top = sum_bottom = 0;
+    if (good <= 1) sum_top = sum_bottom = 0;
     sum_top += rig.top_force(), sum_bottom += rig.bottom_force();
     if (steps >= budget && good < 3) {
       if (err < 5 * spec.consolidation_tolerance) break;
@@ -398,6 +411,9 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
   r.platen_speed = rig.strain_rate_ * hc;
   r.inertial_number = rig.strain_rate_ * rig.d50_ * std::sqrt(bed_spec.grain.density / spec.sigma3);
   rig.pin_middles();
+  w.prepare();  // the held platen and pinned disks: the step of the shearing
+  r.dt = w.dt();
+  r.substeps = w.substeps();
   // The platen speeds up over the first kRampStrain of the shearing: a sudden start would
   // read the sample's inertia as a peak.
   const auto total = static_cast<std::int64_t>(std::ceil(spec.max_strain * hc / (r.platen_speed * w.dt())));

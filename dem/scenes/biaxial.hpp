@@ -46,7 +46,7 @@ struct BiaxialSpec {
   // I = eps_dot d50 sqrt(rho / sigma3) unless the strain rate is given.
   double inertial_number = 1e-3;
   double strain_rate = 0;  // 1/s; 0 = from inertial_number
-  double max_strain = 0.12;  // the platen reaches its speed over the first 0.2 % of it
+  double max_strain = 0.12;  // the platen reaches its speed over the first 0.002 of axial strain
   // Isotropic consolidation before shearing: the top platen is a dead load sigma3 W until both platens read
   // it within this fraction at three checks in a row (200 steps apart), or within five times
   // it once as many steps as the shearing's have run.
@@ -112,6 +112,10 @@ Membrane add_membrane(World& w, double x, double y_first, int count, double spac
 // the height it stands for -- half-way to each neighbour, within [y0, y1] (the platens) -- so
 // the membrane's total is sigma3 (y1 - y0) however the chain deforms. Writes fx of its bodies.
 void confining_forces(const World& w, const Membrane& m, double sigma3, double y0, double y1, std::vector<double>& fx);
+
+// The series as CSV: axial strain, deviator (Pa), volumetric strain, bottom platen stress (Pa),
+// width and height (m), after a header line when asked.
+std::string series_csv(const BiaxialResult& r, bool header);
 
 // What the curve says: peak, strain at the peak, E50, the mobilised friction angle and the
 // dilatancy angle of a series (the result's other fields are left alone).
