@@ -364,10 +364,11 @@ void World::damp_local(double alpha) {
     const std::uint8_t f = bfix_[b];
     const double gm = (f & kNoGravity) ? 0.0 : bm_[b];
     const double ex = bex_.empty() ? 0.0 : bex_[b], ey = bey_.empty() ? 0.0 : bey_[b];
-    const bool bonds = !bsub_.empty() && bsub_[b];  // their bond forces are part of the net force
-    const double bx = bonds ? bond_fx_[b] : 0.0, by = bonds ? bond_fy_[b] : 0.0;
-    if (!(f & kFixVx)) removed += reduce(bvx_[b], bfx_[b] + bx + gm * def_.gx + ex, binv_m_[b]);
-    if (!(f & kFixVy)) removed += reduce(bvy_[b], bfy_[b] + by + gm * def_.gy + ey, binv_m_[b]);
+    // A bonded body's bond force is left out: it swings at the substeps' frequency, and its
+    // value at the step's end says nothing of how far the body is from balance (with it, the
+    // membranes of a biaxial test froze where they were and the sample did not consolidate).
+    if (!(f & kFixVx)) removed += reduce(bvx_[b], bfx_[b] + gm * def_.gx + ex, binv_m_[b]);
+    if (!(f & kFixVy)) removed += reduce(bvy_[b], bfy_[b] + gm * def_.gy + ey, binv_m_[b]);
     if (!(f & kFixOmega)) removed_r += reduce(bw_[b], btq_[b], 1.0 / bi_[b]);
   }
   energy_.kinetic_translational = std::max(0.0, energy_.kinetic_translational - removed);

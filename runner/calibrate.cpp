@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -323,12 +324,26 @@ CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_p
         for (double mu_r : spec.rolling_friction) {
           CalibrationPoint p;
           p.friction = mu, p.kn = kn, p.kn_ks = ratio, p.rolling_friction = mu_r;
-          out.design.push_back(runner.run(p));
+          // A point whose test cannot run is left out, said, and the surface made of the rest;
+          // its finished tests stay in the store.
+          try {
+            out.design.push_back(runner.run(p));
+          } catch (const std::runtime_error& e) {
+            out.failed.push_back("mu " + num(mu) + ", kn " + num(kn) + ", kn/ks " + num(ratio) +
+                                 (mu_r > 0 ? ", mu_r " + num(mu_r) : "") + ": " + e.what());
+            if (progress) progress("left out: " + out.failed.back());
+            continue;
+          }
           out.tests_run += out.design.back().tests - out.design.back().reused;
           out.tests_reused += out.design.back().reused;
         }
+  std::set<double> frictions;
+  for (const CalibrationPoint& p : out.design) frictions.insert(p.friction);
+  if (frictions.size() < 2)
+    throw std::runtime_error("calibrate: fewer than two frictions of the design ran (" + std::to_string(out.failed.size()) +
+                             " points left out; the first: " + (out.failed.empty() ? "" : out.failed.front()) + ")");
   Surface sf;
-  sf.mu2 = spec.friction.size() >= 3;
+  sf.mu2 = frictions.size() >= 3;
   sf.roll = spec.rolling_friction.size() >= 2;
   sf.ratio = spec.kn_ks.size() >= 2;
   out.terms = {"1", "mu"};
@@ -354,12 +369,18 @@ CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_p
   // phi(mu) at the other factors' first values, solved for the target inside the design's range.
   const double mu_r = spec.rolling_friction.front(), ratio = spec.kn_ks.front();
   const auto phi_at = [&](double mu) { return Surface::eval(out.phi_coef, sf.row(mu, mu_r, ratio)); };
-  const double lo = spec.friction.front(), hi = spec.friction.back();
+  const double lo = *frictions.begin(), hi = *frictions.rbegin();
   const double flo = phi_at(lo) - spec.friction_angle, fhi = phi_at(hi) - spec.friction_angle;
-  if ((flo > 0 && fhi > 0) || (flo < 0 && fhi < 0))
-    throw std::runtime_error("calibrate: friction_angle " + num(spec.friction_angle) + " deg lies outside what the design reaches (" +
-                             num(phi_at(lo)) + " to " + num(phi_at(hi)) + " deg for friction " + num(lo) + " to " + num(hi) +
-                             " on the surface): widen search.friction");
+  if ((flo > 0 && fhi > 0) || (flo < 0 && fhi < 0)) {
+    double best_mu = lo, best_phi = phi_at(lo);
+    for (const CalibrationPoint& p : out.design)
+      if (p.friction_angle > best_phi) best_phi = p.friction_angle, best_mu = p.friction;
+    out.unreachable = "friction_angle " + num(spec.friction_angle) + " deg lies outside what the design reaches (" +
+                      num(phi_at(lo)) + " to " + num(phi_at(hi)) + " deg on the surface for friction " + num(lo) + " to " +
+                      num(hi) + "; the most measured: " + num(best_phi) + " deg at friction " + num(best_mu) +
+                      "): widen search.friction, or change what friction does not set (the clump shapes, or disks with rolling resistance)";
+    return out;
+  }
   // Bisection on the sign change (a target on a design end is found there).
   double a = lo, b = hi;
   const bool rising = fhi >= flo;

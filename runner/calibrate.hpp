@@ -55,6 +55,7 @@ struct CalibrationPoint {
 
 struct CalibrationResult {
   std::vector<CalibrationPoint> design;
+  std::vector<std::string> failed;         // design points left out, with why
   // The surface: phi, Pi_c and Pi_E as least-squares polynomials in the design's factors.
   std::vector<std::string> terms;          // "1", "mu", "mu^2", "mu_r", "ln(kn/ks)"
   std::vector<double> phi_coef, pi_c_coef, pi_e_coef;
@@ -63,11 +64,14 @@ struct CalibrationResult {
   double predicted_cohesion = 0, predicted_friction_angle = 0, predicted_e50 = 0;
   CalibrationPoint achieved;               // ... and what a fresh run of them gives
   int tests_run = 0, tests_reused = 0;
+  // Set when the targets lie outside what the design reaches: why, and what to widen. The
+  // design and the surface are there; nothing was proposed or verified.
+  std::string unreachable;
 };
 
 // Runs (or reuses) the design and the verification through the store at db_path.
-// progress(line) says what runs. Throws std::runtime_error when the targets lie outside what
-// the design reaches (naming the range and the key to widen).
+// progress(line) says what runs. When the targets lie outside what the design reaches, the
+// result says so in `unreachable` (naming the range and the key to widen).
 CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_path, int threads,
                             const std::function<void(const std::string&)>& progress = {});
 

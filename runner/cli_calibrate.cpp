@@ -60,6 +60,9 @@ void run_calibrate(const CalibrateCommand& c) {
   j.key("design").begin_array();
   for (const CalibrationPoint& p : r.design) point_json(j, p);
   j.end_array();
+  j.key("left_out").begin_array();
+  for (const std::string& f : r.failed) j.value(f);
+  j.end_array();
   j.key("surface").begin_object();
   j.key("terms").begin_array();
   for (const std::string& t : r.terms) j.value(t);
@@ -73,17 +76,21 @@ void run_calibrate(const CalibrateCommand& c) {
   coefs("pi_c", r.pi_c_coef);
   coefs("pi_e", r.pi_e_coef);
   j.field("friction_angle_rmse_deg", r.phi_rmse).end_object();
-  j.key("proposed");
-  point_json(j, r.proposed);
-  j.key("predicted")
-      .begin_object()
-      .field("cohesion_Pa", r.predicted_cohesion)
-      .field("friction_angle_deg", r.predicted_friction_angle)
-      .field("e50_Pa", r.predicted_e50)
-      .end_object();
-  j.key("achieved");
-  point_json(j, r.achieved);
-  j.field("tests_run", r.tests_run).field("tests_reused", r.tests_reused).end_object();
+  if (r.unreachable.empty()) {
+    j.key("proposed");
+    point_json(j, r.proposed);
+    j.key("predicted")
+        .begin_object()
+        .field("cohesion_Pa", r.predicted_cohesion)
+        .field("friction_angle_deg", r.predicted_friction_angle)
+        .field("e50_Pa", r.predicted_e50)
+        .end_object();
+    j.key("achieved");
+    point_json(j, r.achieved);
+  }
+  j.field("tests_run", r.tests_run).field("tests_reused", r.tests_reused);
+  if (!r.unreachable.empty()) j.field("unreachable", r.unreachable);
+  j.end_object();
   if (!c.out.empty()) {
     fs::create_directories(c.out);
     std::string csv = "friction,kn,kn_ks,rolling_friction,cohesion_Pa,cohesion_se_Pa,friction_angle_deg,friction_angle_se_deg,e50_Pa,pi_e,pi_c\n";
@@ -98,6 +105,7 @@ void run_calibrate(const CalibrateCommand& c) {
   }
   if (quiet) {
     std::printf("%s\n", j.str().c_str());
+    if (!r.unreachable.empty()) std::fprintf(stderr, "regolith calibrate: %s\n", r.unreachable.c_str()), g_exit_code = 1;
     return;
   }
   std::printf("calibration %s: fidelity %s (grain size x %.3g), sigma3 ", spec.name.c_str(), spec.fidelity.c_str(), spec.bed.size_scale);
@@ -106,9 +114,15 @@ void run_calibrate(const CalibrateCommand& c) {
   if (spec.e50 > 0) std::printf(", E50 %.4g MPa", spec.e50 / 1e6);
   std::printf("\ndesign (Mohr-Coulomb through every peak; E50 at the reference pressure):\n");
   for (const CalibrationPoint& p : r.design) std::printf("%s\n", point_line(p).c_str());
+  for (const std::string& f : r.failed) std::printf("  left out: %s\n", f.c_str());
   std::printf("surface: phi = ");
   for (std::size_t k = 0; k < r.terms.size(); ++k) std::printf("%s%.4g %s", k ? " + " : "", r.phi_coef[k], r.terms[k].c_str());
   std::printf(" (rmse %.2g deg at the design points)\n", r.phi_rmse);
+  if (!r.unreachable.empty()) {
+    std::fprintf(stderr, "regolith calibrate: %s\n", r.unreachable.c_str());
+    g_exit_code = 1;
+    return;
+  }
   std::printf("proposed: mu %.4g, kn %.4g N/m per m, kn/ks %.3g%s\n", r.proposed.friction, r.proposed.kn, r.proposed.kn_ks,
               r.proposed.rolling_friction > 0 ? (", mu_r " + std::to_string(r.proposed.rolling_friction)).c_str() : "");
   std::printf("  predicted: phi %.2f deg, c %.4g kPa", r.predicted_friction_angle, r.predicted_cohesion / 1e3);

@@ -176,6 +176,16 @@ TEST(Cli, CalibrateFindsTheFrictionForATargetAndReusesItsTestsWhenAskedAgain) {
   const Result again = run("calibrate " + file + " --db " + db + " --format json");
   ASSERT_EQ(again.code, 0) << again.out;
   EXPECT_NE(again.out.find("\"tests_run\":0,\"tests_reused\":6"), std::string::npos) << again.out;
+  // A target the design cannot reach is refused, with the design's tests (reused) reported.
+  f = std::fopen(file.c_str(), "w");
+  std::fputs("[calibration]\nname = \"tiny\"\nsigma3 = [10e3, 50e3]\nwidth = 0.0196\nheight = 0.04\ninertial_number = 1e-2\n"
+             "max_strain = 0.06\nplaten_kn = 5e7\n[targets]\nfriction_angle = 70.0\n[search]\nfriction = [0.1, 0.5]\n",
+             f);
+  std::fclose(f);
+  const Result far = run("calibrate " + file + " --db " + db, true);
+  EXPECT_NE(far.code, 0);
+  EXPECT_NE(far.out.find("friction_angle 70 deg lies outside what the design reaches"), std::string::npos) << far.out;
+  EXPECT_NE(far.out.find("design (Mohr-Coulomb"), std::string::npos) << far.out;
 }
 
 TEST(Cli, CalibrateRejectsBadFilesNamingTheKey) {

@@ -370,7 +370,8 @@ TEST(Store, OlderSchemaIsMigratedForward) {
   ASSERT_EQ(run("study add " + kTiny + " --db " + db).code, 0);
   {
     db::Connection c(db, db::Connection::Mode::read_write);
-    c.exec("DROP TABLE fits; DROP TABLE surrogate_curves; DROP TABLE surrogates; ALTER TABLE snapshots DROP COLUMN element_body; "
+    c.exec("DROP TABLE fits; DROP TABLE surrogate_curves; DROP TABLE surrogates; DROP TABLE biaxial_tests; "
+           "ALTER TABLE snapshots DROP COLUMN element_body; "
            "ALTER TABLE snapshots DROP COLUMN contact_pairs; ALTER TABLE results DROP COLUMN drive_work_J; "
            "ALTER TABLE results DROP COLUMN drive_dissipated_J; ALTER TABLE results DROP COLUMN drive_energy_balance; "
            "ALTER TABLE results DROP COLUMN inertial_number; ALTER TABLE results DROP COLUMN overlap_mean_ratio; "
@@ -392,6 +393,7 @@ TEST(Store, OlderSchemaIsMigratedForward) {
   EXPECT_EQ(number(query(db, "SELECT count(drive_energy_balance) FROM results")), 0);
   EXPECT_EQ(number(query(db, "SELECT count(inertial_number) + count(memory_bytes) FROM results")), 0);  // schema 6
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM surrogate_curves")), 0);
+  EXPECT_EQ(number(query(db, "SELECT count(*) FROM biaxial_tests")), 0);  // schema 7
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <set>
 #include <string>
 
+#include "runner/calibrate.hpp"
 #include "runner/study.hpp"
 
 namespace runner {
@@ -147,6 +148,11 @@ TEST(Study, TheShippedStudiesLoad) {
   int seen = 0;
   for (const auto& e : std::filesystem::directory_iterator(std::string(REGOLITH_SOURCE_DIR) + "/studies")) {
     if (e.path().extension() != ".toml") continue;
+    if (e.path().stem().string().starts_with("calibrate_")) {  // a calibration file, not a study
+      const CalibrationSpec c = load_calibration(e.path().string());
+      EXPECT_EQ(c.name, e.path().stem().string()) << "a calibration's name is its file's";
+      continue;
+    }
     const Study s = load_study(e.path().string());
     EXPECT_FALSE(s.jobs.empty()) << e.path();
     EXPECT_EQ(s.name, e.path().stem().string()) << "a study's name is its file's";
