@@ -135,7 +135,6 @@ class Runner {
     std::vector<fitting::FailurePoint> peaks;
     double e50 = 0;
     int e50_n = 0;
-    const auto t0 = std::chrono::steady_clock::now();
     double run_seconds = 0;
     for (unsigned long long seed : spec_.seeds) {
       BedOptions bo = spec_.bed;
@@ -193,7 +192,6 @@ class Runner {
         if (s3 == reference() && std::isfinite(e)) e50 += e, ++e50_n;
       }
     }
-    (void)t0;
     const fitting::MohrCoulombFit mc = fitting::fit_mohr_coulomb(peaks);
     p.cohesion = mc.cohesion;
     p.cohesion_se = mc.cohesion_se;
@@ -237,7 +235,7 @@ class Runner {
   db::Store& store_;
   TbbExecutor ex_;
   std::function<void(const std::string&)> progress_;
-  double bed_gravity_ = 9.81;
+  double bed_gravity_ = 9.81;  // the sample settles in its mould on Earth, as regolith biaxial's default
 };
 
 }  // namespace

@@ -37,7 +37,7 @@ constexpr int kSceneVersion = 1;
 class Rig {
  public:
   Rig(const BiaxialSpec& spec, const Bed& sample, const BedSpec& bed_spec, Executor* ex)
-      : spec_(spec), world_(make_world(spec, sample, bed_spec)) {
+      : spec_(spec), world_(make_world(spec, bed_spec)) {
     world_.set_executor(ex);
     const World src = World::load(sample.world);
     const auto sb = src.element_body();
@@ -168,8 +168,7 @@ class Rig {
   double spacing_ = 0, grain_area_ = 0, d50_ = 0, strain_rate_ = 0;
 
  private:
-  static World make_world(const BiaxialSpec& spec, const Bed& sample, const BedSpec& bed_spec) {
-    (void)sample;
+  static World make_world(const BiaxialSpec& spec, const BedSpec& bed_spec) {
     MaterialTable mats;
     mats.add(bed_spec.grain);
     MaterialDef platen = bed_spec.grain;
