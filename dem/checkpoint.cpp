@@ -87,7 +87,7 @@ PairParams get_pair(ByteReader& r) {
   X(cp_by_) X(cp_refx_) X(cp_refy_) X(cp_r_) X(cp_body_) X(cp_mat_) X(ct_a_) X(ct_b_) X(ct_pair_)             \
   X(ct_sqrt_meff_) X(ct_spring_) X(ct_roll_) X(ct_out_)                                                          \
   X(bref_begin_) X(bref_) X(bond_a_) X(bond_b_) X(bond_k_) X(bond_zeta_) X(bond_c_) X(bond_rest_) X(bond_fx_)   \
-  X(bond_fy_) X(bsub_) X(excl_a_) X(excl_b_)
+  X(bond_fy_) X(excl_a_) X(excl_b_)
 
 std::vector<std::uint8_t> World::save() const {
   ByteWriter w;
@@ -113,7 +113,7 @@ std::vector<std::uint8_t> World::save() const {
     for (double v : {d.target, d.gain, d.max_speed}) w.pod(v);
   }
   w.pod<std::uint64_t>(n_dd_);
-  for (bool b : {prepared_, balance_started_, forces_valid_, need_rebuild_, rolling_on_, damped_bonds_}) w.pod<std::uint8_t>(b);
+  for (bool b : {prepared_, balance_started_, forces_valid_, need_rebuild_, rolling_on_}) w.pod<std::uint8_t>(b);
   for (double v : {dt_, dt_crit_, skin_, growth_, time_, energy_offset_, energy_floor_, energy_min_, bond_elastic_}) w.pod(v);
   w.pod<std::int32_t>(substeps_);
   w.pod(energy_);
@@ -157,8 +157,7 @@ World World::load(std::span<const std::uint8_t> bytes) {
     w.servos_.push_back({b, d});
   }
   w.n_dd_ = r.pod<std::uint64_t>();
-  for (bool* b : {&w.prepared_, &w.balance_started_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_, &w.damped_bonds_})
-    *b = r.flag();
+  for (bool* b : {&w.prepared_, &w.balance_started_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_}) *b = r.flag();
   for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_, &w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_min_,
                     &w.bond_elastic_})
     *v = r.pod<double>();
@@ -207,8 +206,7 @@ World World::load(std::span<const std::uint8_t> bytes) {
   for (const auto* v : {&w.bond_k_, &w.bond_zeta_, &w.bond_c_, &w.bond_rest_}) ok = ok && v->size() == nbond;
   ok = ok && w.bond_b_.size() == nbond && w.substeps_ >= 1 && w.substeps_ <= 100000000;
   ok = ok && w.def_.bond_safety > 0 && w.def_.bond_safety < 1;
-  ok = ok && (nbond == 0 ? w.bsub_.empty() && w.bond_fx_.empty() && w.bond_fy_.empty()
-                         : w.bsub_.size() == nb && w.bond_fx_.size() == nb && w.bond_fy_.size() == nb);
+  ok = ok && (nbond == 0 ? w.bond_fx_.empty() && w.bond_fy_.empty() : w.bond_fx_.size() == nb && w.bond_fy_.size() == nb);
   for (std::size_t k = 0; ok && k < nbond; ++k) ok = w.bond_a_[k] < nb && w.bond_b_[k] < nb;
   ok = ok && w.excl_a_.size() == w.excl_b_.size();
   for (std::size_t k = 0; ok && k < w.excl_a_.size(); ++k) ok = w.excl_a_[k] < nb && w.excl_b_[k] < nb;

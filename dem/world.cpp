@@ -189,14 +189,12 @@ int World::add_bond(int body_a, int body_b, double stiffness, double damping_rat
   const auto a = static_cast<std::size_t>(body_a), b = static_cast<std::size_t>(body_b);
   const double rest = std::hypot(bx_[b] - bx_[a], by_[b] - by_[a]);
   if (!(rest > 0)) bad("bond between bodies " + std::to_string(body_a) + " and " + std::to_string(body_b) + ": their reference points coincide");
-  if (bond_fx_.empty()) bond_fx_.assign(bx_.size(), 0.0), bond_fy_.assign(bx_.size(), 0.0), bsub_.assign(bx_.size(), 0);
   bond_a_.push_back(static_cast<std::uint32_t>(a));
   bond_b_.push_back(static_cast<std::uint32_t>(b));
   bond_k_.push_back(stiffness);
   bond_zeta_.push_back(damping_ratio);
   bond_c_.push_back(0.0);  // from the masses in compute_dt()
   bond_rest_.push_back(rest);
-  bsub_[a] = bsub_[b] = 1;
   index_bonds();
   need_rebuild_ = true;   // the two bodies' contact, if any, goes
   forces_valid_ = false;  // and with it its force; the bond's comes in
@@ -219,8 +217,11 @@ void World::exclude_contact(int body_a, int body_b) {
 
 void World::index_bonds() {
   const std::size_t nb = bx_.size();
-  // Bodies added after the first bond join the per-body arrays unbonded.
-  if (!bond_a_.empty()) bond_fx_.resize(nb, 0.0), bond_fy_.resize(nb, 0.0), bsub_.resize(nb, 0);
+  // Bodies added after the first bond join the per-body arrays unbonded; which bodies are
+  // substepped and whether any bond has a dashpot follow from the bonds.
+  if (!bond_a_.empty()) bond_fx_.resize(nb, 0.0), bond_fy_.resize(nb, 0.0), bsub_.assign(nb, 0);
+  for (std::size_t k = 0; k < bond_a_.size(); ++k) bsub_[bond_a_[k]] = bsub_[bond_b_[k]] = 1;
+  damped_bonds_ = std::any_of(bond_c_.begin(), bond_c_.end(), [](double c) { return c > 0; });
   sub_bodies_.clear();
   for (std::size_t b = 0; b < bsub_.size(); ++b)
     if (bsub_[b]) sub_bodies_.push_back(static_cast<std::uint32_t>(b));

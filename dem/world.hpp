@@ -314,16 +314,16 @@ class World {
   // Bonds between bodies: ends, stiffness (N/m per m), dashpot (N s/m per m), rest length (m).
   std::vector<std::uint32_t> bond_a_, bond_b_;
   std::vector<double> bond_k_, bond_zeta_, bond_c_, bond_rest_;
-  // Per body, empty without bonds: the bond force at the last substep (N/m) and whether the
-  // body is stepped in substeps.
+  // Per body, empty without bonds: the bond force at the last substep (N/m), and (derived from
+  // the bonds by index_bonds()) whether the body is stepped in substeps.
   std::vector<double> bond_fx_, bond_fy_;
   std::vector<std::uint8_t> bsub_;
-  std::vector<std::uint32_t> sub_bodies_;  // bodies with bonds, ascending
+  std::vector<std::uint32_t> sub_bodies_;  // bodies with bonds, ascending (derived)
   std::vector<std::uint32_t> excl_a_, excl_b_;  // body pairs kept out of contact
   // Derived (rebuilt on load): each body's bond and exclusion partners, kept out of contact.
   std::vector<std::uint32_t> partner_begin_, partner_;
   int substeps_ = 1;
-  bool damped_bonds_ = false;  // some bond has a dashpot
+  bool damped_bonds_ = false;  // some bond has a dashpot (derived from bond_c_)
   double bond_elastic_ = 0;  // J/m
 
   // Per-chunk partial sums (fixed chunking keeps them thread-count independent).

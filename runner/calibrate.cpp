@@ -149,10 +149,10 @@ class Runner {
       for (double s3 : spec_.sigma3) {
         BiaxialSpec t = spec_.test;
         t.sigma3 = s3;
-        const std::string key = dem::scenes::biaxial_key(t, bs);
+        const std::string key = dem::scenes::biaxial_key(t, bs), spec_text = dem::scenes::biaxial_canonical(t, bs);
         double peak = 0, e = 0;
         const auto stored = store_.biaxial_test(key);
-        if (stored && stored->spec == dem::scenes::biaxial_canonical(t, bs)) {
+        if (stored && stored->spec == spec_text) {
           std::map<std::string, double> v(stored->numbers.begin(), stored->numbers.end());
           peak = v["peak_deviator_Pa"];
           e = v["e50_Pa"];
@@ -169,7 +169,7 @@ class Runner {
           run_seconds += sec;
           db::BiaxialRow row;
           row.key = key;
-          row.spec = dem::scenes::biaxial_canonical(t, bs);
+          row.spec = spec_text;
           row.numbers = {{"sigma3_Pa", r.sigma3},
                          {"peak_deviator_Pa", r.peak_deviator},
                          {"strain_at_peak", r.strain_at_peak},
