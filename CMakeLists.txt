@@ -19,7 +19,8 @@ option(REGOLITH_BUILD_BENCH "Build the Google Benchmark binary under bench/" ON)
 add_compile_options(-Wall -Wextra -Wpedantic -Werror)
 # -fno-math-errno lets sqrt vectorise; -ffp-contract=off keeps the scalar and vector
 # paths (and every thread count) on the same rounding, which bit-identical results need.
-add_compile_options(-fno-math-errno -ffp-contract=off)
+# -fopenmp-simd honours `#pragma omp simd` on the force pass (no OpenMP runtime is linked).
+add_compile_options(-fno-math-errno -ffp-contract=off -fopenmp-simd)
 if(REGOLITH_NATIVE)
   add_compile_options(-march=native)
 endif()

@@ -176,7 +176,7 @@ void World::rebuild() {
   fit_keep(ct_pair_, n);
   fit_keep(ct_sqrt_meff_, n);
   refresh_effective_masses();
-  fit(ct_out_, n, ContactOut{0, 0, 0, 0});
+  fit(ct_out_, n, ContactOut{0, 0, {0, 0}});
 
   // Gather lists: each body's contacts in contact order, so its force sum has a fixed order.
   const std::size_t nb = bx_.size();

@@ -1,6 +1,7 @@
 // The force pass: every contact computes its force from the law in contact_law.hpp, then
 // every body gathers its contacts in a fixed order (bit-identical for any thread count).
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include "dem/contact_law.hpp"
@@ -66,12 +67,235 @@ inline void respond(const PairConsts& pc, double sqrt_meff, bool touching, doubl
   }
 }
 
+// The disk-disk pass without rolling resistance, the hot loop of every dense bed. It is
+// written without branches or running sums so that the compiler vectorises it: each
+// contact's force, history and energy terms are computed lane by lane (every operation is
+// IEEE-exact per lane, and -ffp-contract=off keeps fused multiply-adds out), so the result
+// is the same bits on any vector width. The energy terms go to a small buffer and are summed
+// into kLanes fixed running sums, lane l taking every kLanes-th contact of the chunk: a
+// reduction whose order does not depend on the instruction set either.
+struct DdArgs {
+  const double *ex, *ey, *er;
+  const std::uint32_t* ebody;
+  const double *bx, *by, *bvx, *bvy, *bw;
+  const std::uint32_t *ca, *cb;
+  const std::uint16_t* cpair;
+  const double* csm;
+  double* cspring;
+  double* out;  // ContactOut records, 4 doubles each
+  const double *kn, *ks, *mu, *cn, *cs, *hiks;  // per pair
+  double dt_hist, step_dt;
+};
+
+constexpr std::size_t kBlock = 256;  // contacts per buffer fill
+struct EnergyTerms {
+  double elastic[kBlock], damp[kBlock], fric[kBlock];
+  double ratio[kBlock];  // overlap / smaller radius; -0.0 when open, which no sum or max sees
+  std::uint8_t touching[kBlock];
+};
+[[gnu::always_inline]] inline void dd_forces(const DdArgs& g, std::size_t c0, std::size_t n, EnergyTerms& et) {
+  const double* __restrict ex = g.ex;
+  const double* __restrict ey = g.ey;
+  const double* __restrict er = g.er;
+  const std::uint32_t* __restrict ebody = g.ebody;
+  const double* __restrict bx = g.bx;
+  const double* __restrict by = g.by;
+  const double* __restrict bvx = g.bvx;
+  const double* __restrict bvy = g.bvy;
+  const double* __restrict bw = g.bw;
+  const std::uint32_t* __restrict ca = g.ca + c0;
+  const std::uint32_t* __restrict cb = g.cb + c0;
+  const std::uint16_t* __restrict cpair = g.cpair + c0;
+  const double* __restrict csm = g.csm + c0;
+  double* __restrict cspring = g.cspring + c0;
+  double* __restrict out = g.out + 4 * c0;
+  const double* __restrict pkn = g.kn;
+  const double* __restrict pks = g.ks;
+  const double* __restrict pmu = g.mu;
+  const double* __restrict pcn = g.cn;
+  const double* __restrict pcs = g.cs;
+  const double* __restrict phiks = g.hiks;
+  double* __restrict e_el = et.elastic;
+  double* __restrict e_damp = et.damp;
+  double* __restrict e_fric = et.fric;
+  double* __restrict e_ratio = et.ratio;
+  std::uint8_t* __restrict e_touch = et.touching;
+  const double dt_hist = g.dt_hist, step_dt = g.step_dt;
+  const bool age = dt_hist > 0;
+#pragma omp simd
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::uint32_t i = ca[q], j = cb[q];
+    const double xi = ex[i], yi = ey[i];
+    const double dx = ex[j] - xi, dy = ey[j] - yi;
+    const double d2 = dx * dx + dy * dy, ri = er[i], rj = er[j], rs = ri + rj;
+    const bool touching = d2 < rs * rs;
+    const double d = std::sqrt(d2);
+    // Every operation is done on every lane and the lanes pick their results: a division
+    // under a condition would keep the compiler from vectorising (it may trap).
+    const double inv_any = 1.0 / d;
+    const bool apart = d > 0;
+    const double inv = apart ? inv_any : 0.0;
+    const double nx = apart ? dx * inv : 1.0, ny = dy * inv;
+    const double u = rs - d;
+    const double arm = ri - 0.5 * u;
+    const double px = xi + arm * nx, py = yi + arm * ny;
+    const std::uint32_t bi = ebody[i], bj = ebody[j];
+    const double xa = px - bx[bi], ya = py - by[bi], xb = px - bx[bj], yb = py - by[bj];
+    const double wi = bw[bi], wj = bw[bj];
+    // Contact-point velocities v + w x (p - X).
+    const double vrx = (bvx[bi] - wi * ya) - (bvx[bj] - wj * yb);
+    const double vry = (bvy[bi] + wi * xa) - (bvy[bj] + wj * xb);
+    const std::uint16_t p = cpair[q];
+    const double kn = pkn[p], ks = pks[p], hiks = phiks[p];
+    const double cn = pcn[p] * csm[q], cs = pcs[p] * csm[q];
+    const double vn = vrx * nx + vry * ny;   // approach speed
+    const double vs = -vrx * ny + vry * nx;  // sliding speed along t = (-ny, nx)
+    // normal_force() and tangential_force() of contact_law.hpp, spelt out without calls.
+    const double fn_trial = kn * u + cn * vn;
+    const double fn = touching & (fn_trial > 0.0) ? fn_trial : 0.0;
+    const double old = cspring[q];
+    const double spring = old - ks * vs * dt_hist;
+    const double trial = spring - cs * vs;
+    const double cap = pmu[p] * fn;
+    const bool sliding = std::fabs(trial) > cap;
+    const double clamped = spring < -cap ? -cap : (cap < spring ? cap : spring);
+    const double fs = touching ? (sliding ? std::copysign(cap, trial) : trial) : 0.0;
+    const double next = touching ? (sliding ? clamped : spring) : 0.0;
+    const double fx = -fn * nx - fs * ny;
+    const double fy = -fn * ny + fs * nx;
+    // Torques about each body's centre, (p - X) x F.
+    const double ta = xa * fy - ya * fx + 0.0;
+    const double tb = -(xb * fy - yb * fx) - 0.0;
+    out[4 * q + 0] = touching ? fx : 0.0;
+    out[4 * q + 1] = touching ? fy : 0.0;
+    out[4 * q + 2] = touching ? ta : 0.0;
+    out[4 * q + 3] = touching ? tb : 0.0;
+    // An open contact releases what is left of its spring; a first evaluation ages nothing.
+    const double kept = touching ? next : (old != 0.0 ? 0.0 : old);
+    cspring[q] = age ? kept : old;
+    // Energy terms: stored springs; dashpot power c v^2 (and, once the no-tension clip
+    // holds the force at 0, the spring energy k u |v_n| it lets go); plastic work of
+    // sliding; the spring energy of a contact that opens.
+    const double released = old * old * hiks;
+    e_el[q] = touching ? 0.5 * kn * u * u + next * next * hiks : 0.0;
+    e_damp[q] = touching ? step_dt * ((fn_trial > 0 ? cn * vn * vn : -kn * u * vn) + (sliding ? 0.0 : cs * vs * vs)) : 0.0;
+    e_fric[q] = touching ? (sliding ? -fs * vs * step_dt - (next * next - old * old) * hiks : 0.0) : released;
+    const double ratio = u / (ri < rj ? ri : rj);
+    e_ratio[q] = touching ? ratio : -0.0;
+    e_touch[q] = touching;
+  }
+}
+
+// The energy terms summed in contact order, as the scalar pass did: adding a 0 where it
+// skipped a term changes no bit, so the sums are the same as before the pass was vectorised.
+struct DdSums {
+  double elastic = 0, damp = 0, fric = 0, max_ratio = 0, sum_ratio = 0;
+  std::int64_t touching = 0;
+};
+
+[[gnu::always_inline]] inline void dd_sum(const EnergyTerms& et, std::size_t n, DdSums& sums) {
+  DdSums s = sums;  // in registers: through the reference every sum would wait on a store
+  for (std::size_t q = 0; q < n; ++q) {
+    // No branch: whether a contact touches is a coin toss. Adding -0.0 changes no sum.
+    s.elastic += et.elastic[q];
+    s.damp += et.damp[q];
+    s.fric += et.fric[q];
+    s.max_ratio = std::max(s.max_ratio, et.ratio[q]);
+    s.sum_ratio += et.ratio[q];
+    s.touching += et.touching[q];
+  }
+  sums = s;
+}
+
+// One chunk of contacts [c0, c1): forces out, the chunk's sums back.
+[[gnu::always_inline]] inline void dd_chunk_body(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) {
+  EnergyTerms et;
+  for (std::size_t b = c0; b < c1; b += kBlock) {
+    const std::size_t n = std::min(kBlock, c1 - b);
+    dd_forces(g, b, n, et);
+    dd_sum(et, n, s);
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define REGOLITH_KERNEL_CLONES 1
+[[gnu::target("arch=x86-64-v4")]] void dd_chunk_v4(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) {
+  dd_chunk_body(g, c0, c1, s);
+}
+[[gnu::target("arch=x86-64-v3")]] void dd_chunk_v3(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) {
+  dd_chunk_body(g, c0, c1, s);
+}
+#endif
+void dd_chunk_generic(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) { dd_chunk_body(g, c0, c1, s); }
+
+using DdChunkFn = void (*)(const DdArgs&, std::size_t, std::size_t, DdSums&);
+
+DdChunkFn dd_chunk_for(KernelIsa isa) {
+#ifdef REGOLITH_KERNEL_CLONES
+  if (isa == KernelIsa::automatic) {
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl") &&
+        __builtin_cpu_supports("avx512bw"))
+      return dd_chunk_v4;
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi2"))
+      return dd_chunk_v3;
+    return dd_chunk_generic;
+  }
+  if (isa == KernelIsa::avx512) return dd_chunk_v4;
+  if (isa == KernelIsa::avx2) return dd_chunk_v3;
+#endif
+  return dd_chunk_generic;
+}
+
+std::atomic<DdChunkFn> g_dd_chunk{nullptr};  // chosen on first use, or by set_kernel_isa()
+
+DdChunkFn dd_chunk() {
+  DdChunkFn f = g_dd_chunk.load(std::memory_order_relaxed);
+  if (!f) {
+    f = dd_chunk_for(KernelIsa::automatic);
+    g_dd_chunk.store(f, std::memory_order_relaxed);
+  }
+  return f;
+}
+
 }  // namespace
+
+void set_kernel_isa(KernelIsa isa) { g_dd_chunk.store(dd_chunk_for(isa), std::memory_order_relaxed); }
+
+KernelIsa kernel_isa() {
+#ifdef REGOLITH_KERNEL_CLONES
+  const DdChunkFn f = dd_chunk();
+  if (f == dd_chunk_v4) return KernelIsa::avx512;
+  if (f == dd_chunk_v3) return KernelIsa::avx2;
+#endif
+  return KernelIsa::generic;
+}
+
+bool kernel_isa_supported(KernelIsa isa) {
+#ifdef REGOLITH_KERNEL_CLONES
+  __builtin_cpu_init();
+  if (isa == KernelIsa::avx512)
+    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw");
+  if (isa == KernelIsa::avx2)
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi2");
+#endif
+  return isa == KernelIsa::generic || isa == KernelIsa::automatic;
+}
+
 
 void World::compute_forces(bool update_history) {
   if (pair_consts_.size() != materials_.pairs().size()) {
     pair_consts_.clear();
     for (const PairParams& p : materials_.pairs()) pair_consts_.push_back(pair_consts(p));
+    // The same constants pair-major for the vectorised pass: kn, ks, mu, cn, cs, 1/(2 ks).
+    const std::size_t np = pair_consts_.size();
+    pair_soa_.assign(6 * np, 0.0);
+    for (std::size_t k = 0; k < np; ++k) {
+      const PairConsts& c = pair_consts_[k];
+      pair_soa_[k] = c.kn, pair_soa_[np + k] = c.ks, pair_soa_[2 * np + k] = c.mu;
+      pair_soa_[3 * np + k] = c.cn_per_sqrt_m, pair_soa_[4 * np + k] = c.cs_per_sqrt_m, pair_soa_[5 * np + k] = c.half_inv_ks;
+    }
   }
   const std::vector<PairConsts>& pcs = pair_consts_;
   const double dt = update_history ? dt_ : 0.0;  // a first evaluation neither ages history nor dissipates
@@ -116,7 +340,7 @@ void World::compute_forces(bool update_history) {
           a.fric += old * old * pcs[cpair[c]].half_inv_ks;
           if (dt > 0) cspring[c] = 0.0;
         }
-        out[c] = {0.0, 0.0, 0.0, 0.0};
+        out[c] = {0.0, 0.0, {0.0, 0.0}};
         if constexpr (kRolling) {
           const double rold = croll[c];
           if (rold != 0.0) {
@@ -145,7 +369,7 @@ void World::compute_forces(bool update_history) {
       // Torques about each body's centre: (p - X) x F, and the rolling torque.
       const double ta = (px - bx[bi]) * fy - (py - by[bi]) * fx + mr;
       const double tb = -((px - bx[bj]) * fy - (py - by[bj]) * fx) - mr;
-      out[c] = {fx, fy, ta, tb};
+      out[c] = {fx, fy, {ta, tb}};
     }
     acc[chunk] = a;
   };
@@ -174,14 +398,26 @@ void World::compute_forces(bool update_history) {
                         u / ex_r_[i], dt_, dt, ct_spring_[c], kRolling ? &ct_roll_[c] : nullptr, fx, fy, &mr, a);
       const double ta = (px - bx_[bi]) * fy - (py - by_[bi]) * fx + mr;
       const double tb = -((px - bx_[bj]) * fy - (py - by_[bj]) * fx) - mr;
-      ct_out_[c] = {fx, fy, ta, tb};
+      ct_out_[c] = {fx, fy, {ta, tb}};
     }
   };
   if (rolling_on_) {
     for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) { dd.template operator()<true>(k, b, e); });
     for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<true>(k, b, e); });
   } else {
-    for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) { dd.template operator()<false>(k, b, e); });
+    const std::size_t np = pcs.size();
+    const DdArgs g{ex, ey, er, ebody, bx, by, bvx, bvy, bw, ca, cb, cpair, csm, cspring, &out[0].fx,
+                   pair_soa_.data(), pair_soa_.data() + np, pair_soa_.data() + 2 * np, pair_soa_.data() + 3 * np,
+                   pair_soa_.data() + 4 * np, pair_soa_.data() + 5 * np, dt, step_dt};
+    const DdChunkFn kernel = dd_chunk();
+    for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) {
+      DdSums s;
+      kernel(g, b, e, s);
+      Partial a;
+      a.elastic = s.elastic, a.damp = s.damp, a.fric = s.fric, a.max_ratio = s.max_ratio, a.sum_ratio = s.sum_ratio;
+      a.touching = s.touching;
+      acc[k] = a;
+    });
     for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
   }
 
@@ -223,16 +459,14 @@ void World::gather(bool kick) {
     for (std::size_t b = b0; b < b1; ++b) {
       double fx = 0, fy = 0, tq = 0;
       for (std::uint32_t r = rbegin[b]; r < rbegin[b + 1]; ++r) {
+        // Without a branch on the side (it alternates at random): side b takes -f, which is
+        // the same bits as subtracting f.
         const ContactOut& o = out[refs[r] >> 1];
-        if (refs[r] & 1u) {
-          fx -= o.fx;
-          fy -= o.fy;
-          tq += o.tb;
-        } else {
-          fx += o.fx;
-          fy += o.fy;
-          tq += o.ta;
-        }
+        const std::uint32_t side = refs[r] & 1u;
+        const double sign = side ? -1.0 : 1.0;
+        fx += sign * o.fx;
+        fy += sign * o.fy;
+        tq += o.t[side];
       }
       ofx[b] = fx;
       ofy[b] = fy;

@@ -22,6 +22,14 @@ inline constexpr int kPhysicsVersion = 2;
 enum class StopReason : std::uint8_t { none, non_finite, left_domain, overlap, energy_growth };
 const char* to_string(StopReason r);
 
+// Instruction sets of the disk-disk force pass. Every one gives the same bits (the pass is
+// written so that its vector width cannot change a result); automatic takes the widest this
+// CPU has. For tests and benchmarks; process-wide.
+enum class KernelIsa : std::uint8_t { automatic, generic, avx2, avx512 };
+void set_kernel_isa(KernelIsa isa);
+KernelIsa kernel_isa();  // the one in use
+bool kernel_isa_supported(KernelIsa isa);
+
 struct Status {
   StopReason reason = StopReason::none;
   std::string message;  // says what tripped, where and by how much
@@ -298,7 +306,8 @@ class World {
   // Output of the force pass, one record per contact so the gather touches one cache line:
   // force on side a (N/m) and the torque on each side's body about its centre (N m/m).
   struct ContactOut {
-    double fx, fy, ta, tb;
+    double fx, fy;
+    double t[2];  // side a, side b
   };
   std::vector<ContactOut> ct_out_;
   std::size_t n_dd_ = 0;
@@ -336,6 +345,7 @@ class World {
   };
   std::vector<Partial> partial_;
   std::vector<PairConsts> pair_consts_;
+  std::vector<double> pair_soa_;  // the same, pair-major, for the vectorised pass
 
   bool prepared_ = false;
   bool balance_started_ = false;  // the energy balance has its reference: later changes rebase it
