@@ -406,7 +406,7 @@ void World::compute_forces(bool update_history) {
     for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<true>(k, b, e); });
   } else {
     const std::size_t np = pcs.size();
-    const DdArgs g{ex, ey, er, ebody, bx, by, bvx, bvy, bw, ca, cb, cpair, csm, cspring, &out[0].fx,
+    const DdArgs g{ex, ey, er, ebody, bx, by, bvx, bvy, bw, ca, cb, cpair, csm, cspring, reinterpret_cast<double*>(out),
                    pair_soa_.data(), pair_soa_.data() + np, pair_soa_.data() + 2 * np, pair_soa_.data() + 3 * np,
                    pair_soa_.data() + 4 * np, pair_soa_.data() + 5 * np, dt, step_dt};
     const DdChunkFn kernel = dd_chunk();

@@ -309,6 +309,7 @@ class World {
     double fx, fy;
     double t[2];  // side a, side b
   };
+  static_assert(sizeof(ContactOut) == 4 * sizeof(double), "the vectorised pass writes ContactOut as 4 doubles");
   std::vector<ContactOut> ct_out_;
   std::size_t n_dd_ = 0;
   // Body gather lists: for body b, refs (contact << 1 | side) in [bref_begin_[b], bref_begin_[b+1]).
