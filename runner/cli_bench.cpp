@@ -20,6 +20,7 @@ struct BenchOptions {
   double element_steps = 4e7;  // per measurement
   std::string format = "table";
   std::uint64_t seed = 1;
+  std::string isa = "auto";
 };
 
 struct BenchRow {
@@ -35,11 +36,30 @@ struct BenchRow {
   long long rebuilds = 0;
   std::string state_hash;
   double setup_seconds = 0;
+  std::string isa;
 };
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
+const char* isa_name(dem::KernelIsa isa) {
+  switch (isa) {
+    case dem::KernelIsa::avx512: return "avx512";
+    case dem::KernelIsa::avx2: return "avx2";
+    case dem::KernelIsa::generic: return "generic";
+    case dem::KernelIsa::automatic: break;
+  }
+  return "auto";
+}
+
 void run_bench(const BenchOptions& opt) {
+  const dem::KernelIsa isa = opt.isa == "avx512" ? dem::KernelIsa::avx512
+                             : opt.isa == "avx2" ? dem::KernelIsa::avx2
+                             : opt.isa == "generic" ? dem::KernelIsa::generic
+                                                    : dem::KernelIsa::automatic;
+  if (!dem::kernel_isa_supported(isa))
+    throw std::runtime_error("--isa " + opt.isa + ": this CPU does not have it (choose auto, generic" +
+                             std::string(dem::kernel_isa_supported(dem::KernelIsa::avx2) ? ", avx2" : "") + ")");
+  dem::set_kernel_isa(isa);
   std::vector<BenchRow> rows;
   std::vector<std::string> shapes;
   if (opt.shape == "disk" || opt.shape == "both") shapes.push_back("disk");
@@ -83,6 +103,7 @@ void run_bench(const BenchOptions& opt) {
         std::snprintf(h, sizeof h, "%016llx", static_cast<unsigned long long>(w.state_hash()));
         r.state_hash = h;
         r.setup_seconds = setup;
+        r.isa = isa_name(dem::kernel_isa());
         rows.push_back(r);
       }
     }
@@ -103,17 +124,18 @@ void run_bench(const BenchOptions& opt) {
           .field("rebuilds", r.rebuilds)
           .field("state_hash", r.state_hash)
           .field("setup_seconds", r.setup_seconds)
+          .field("isa", r.isa)
           .end_object();
     j.end_array().end_object();
     std::printf("%s\n", j.str().c_str());
     return;
   }
-  std::printf("%9s %6s %7s %7s %16s %10s %10s %9s %8s  %s\n", "elements", "shape", "threads", "steps",
-              "element-steps/s", "steps/s", "bytes/elem", "contacts", "rebuilds", "state hash");
+  std::printf("%9s %6s %7s %7s %16s %10s %10s %9s %8s %8s  %s\n", "elements", "shape", "threads", "steps",
+              "element-steps/s", "steps/s", "bytes/elem", "contacts", "rebuilds", "isa", "state hash");
   for (const BenchRow& r : rows)
-    std::printf("%9d %6s %7d %7lld %16.3e %10.1f %10.0f %9.2f %8lld  %s\n", r.elements, r.shape.c_str(), r.threads,
+    std::printf("%9d %6s %7d %7lld %16.3e %10.1f %10.0f %9.2f %8lld %8s  %s\n", r.elements, r.shape.c_str(), r.threads,
                 r.steps, r.element_steps_per_s, r.steps_per_s, r.bytes_per_element, r.contacts_per_element, r.rebuilds,
-                r.state_hash.c_str());
+                r.isa.c_str(), r.state_hash.c_str());
 }
 
 }  // namespace
@@ -135,6 +157,11 @@ void add_bench_command(CLI::App& app) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->add_option("--seed", opt->seed, "seed of the bed")->capture_default_str();
+  cmd->add_option("--isa", opt->isa,
+                  "instruction set of the disk-disk force pass: auto (the widest this CPU has), generic, avx2 or avx512; "
+                  "every one gives the same bits")
+      ->check(CLI::IsMember({"auto", "generic", "avx2", "avx512"}))
+      ->capture_default_str();
   cmd->add_option("--format", opt->format, "table or json")->check(CLI::IsMember({"table", "json"}));
   cmd->callback([opt] { run_bench(*opt); });
 }
