@@ -17,8 +17,9 @@
 
 namespace db {
 
-// 2: fits, 3: surrogates, 4: snapshot bodies and contact pairs, 5: energy budget, 6: knob checks and memory
-inline constexpr int kSchemaVersion = 7;
+// 2: fits, 3: surrogates, 4: snapshot bodies and contact pairs, 5: energy budget, 6: knob checks and memory,
+// 7: biaxial tests, 8: cluster exports and shard merges
+inline constexpr int kSchemaVersion = 8;
 
 // The documented schema: every table and column with its meaning (`regolith query --schema`).
 std::string schema_reference();
@@ -140,6 +141,40 @@ struct StudyInfo {
   int jobs = 0, done = 0, failed = 0;
 };
 
+// A study exported for a cluster, with what has been merged back of each task.
+struct ExportInfo {
+  std::string id, study, dir, created;
+  int tasks = 0, jobs = 0;
+  struct Merge {
+    int task = 0, share_jobs = 0, done_jobs = 0, merged_jobs = 0;
+    std::string shard, merged;
+  };
+  std::vector<Merge> merges;  // task order; tasks never merged are absent
+};
+
+// What a shard store runs: its export and task.
+struct ShardOf {
+  std::string export_id, study;
+  int task = -1;
+};
+
+struct MergeReport {
+  std::string export_id;
+  int task = -1;
+  int share = 0;       // jobs of the study in the shard
+  int copied = 0;      // finished jobs whose results came in
+  int identical = 0;   // finished jobs this store already held with the same results
+  int unfinished = 0;  // jobs the shard has not finished
+  int beds = 0;        // settled beds copied
+  bool wrote = false;  // false: the merge changed nothing
+};
+
+// A merge refused: one job identity carries different results here and in a shard, or the
+// shard belongs to another study, export or engine.
+struct MergeConflict : Error {
+  using Error::Error;
+};
+
 class Store {
  public:
   // Opens a store; with create, makes the file when it is absent. Refuses, without touching
@@ -213,6 +248,24 @@ class Store {
   int retry(const std::string& job, const std::string& study);
   int cancel(const std::string& job, const std::string& study);
   double pending_cost(const std::string& study);
+
+  // Cluster runs. The study's pending jobs in identity order.
+  std::vector<NewJob> pending_jobs(const std::string& study);
+  void record_export(const std::string& id, const std::string& study, const std::string& dir, int tasks, int jobs);
+  std::vector<ExportInfo> exports(const std::string& study);
+  // In a shard store: which export and task it runs (set once by the worker that makes it).
+  void set_shard_of(const ShardOf& s);
+  std::optional<ShardOf> shard_of();
+  // Jobs left running by a process that died (a shard has one worker at a time): back to
+  // pending, their checkpoints kept. Returns how many.
+  int requeue_running();
+  // Copies the finished jobs of the study from the shard file into this store in one
+  // transaction, with their series, snapshots and beds. A job this store already finished
+  // must carry the same results (every column except run_facts, and the same series and
+  // snapshots), else MergeConflict names it and nothing of this shard is written. Merging a
+  // shard again changes nothing.
+  MergeReport merge_shard(const std::string& shard_path, const std::string& study,
+                          const std::vector<std::string>& run_facts);
 
  private:
   Store(std::unique_ptr<Connection> c, std::string key);

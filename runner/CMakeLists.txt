@@ -19,6 +19,8 @@ add_library(regolith_runner STATIC
   converge.cpp
   fidelity.cpp
   scene_options.cpp
+  cluster.cpp
+  cli_cluster.cpp
 )
 target_include_directories(regolith_runner PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(regolith_runner PRIVATE ${XXHASH_INCLUDE_DIR})

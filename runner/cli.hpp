@@ -20,5 +20,6 @@ void add_run_command(CLI::App& app);
 void add_fit_commands(CLI::App& app);  // fit, compare, terramech, surrogate
 void add_report_commands(CLI::App& app);  // report, demo
 void add_converge_command(CLI::App& app);
+void add_cluster_commands(CLI::App& app);  // export slurm, worker, merge
 
 }  // namespace runner

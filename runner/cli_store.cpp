@@ -158,6 +158,14 @@ void add_status_command(CLI::App& app) {
       j.end_array().key("failed").begin_array();
       for (const auto& x : failed)
         j.begin_object().field("id", static_cast<long long>(x.id)).field("label", x.label).field("attempts", x.attempts).field("error", x.error).end_object();
+      j.end_array().key("exports").begin_array();
+      for (const db::ExportInfo& e : store.exports(o->study)) {
+        j.begin_object().field("id", e.id).field("study", e.study).field("dir", e.dir).field("tasks", e.tasks).field("jobs", e.jobs);
+        j.key("merged").begin_array();
+        for (const auto& m : e.merges)
+          j.begin_object().field("task", m.task).field("share_jobs", m.share_jobs).field("done_jobs", m.done_jobs).field("merged_jobs", m.merged_jobs).end_object();
+        j.end_array().end_object();
+      }
       j.end_array().end_object();
       std::printf("%s\n", j.str().c_str());
       return;
@@ -172,6 +180,19 @@ void add_status_command(CLI::App& app) {
                   100 * x.progress, x.label.c_str(), x.worker.c_str(), ago(x.heartbeat).c_str());
     for (const auto& x : failed)
       std::printf("  failed  %5lld  after %d attempts  %s: %s\n", static_cast<long long>(x.id), x.attempts, x.label.c_str(), x.error.c_str());
+    for (const db::ExportInfo& e : store.exports(o->study)) {
+      std::printf("export %s of '%s' (%s, %s): %d jobs in %d tasks;", e.id.c_str(), e.study.c_str(), e.dir.c_str(), e.created.c_str(),
+                  e.jobs, e.tasks);
+      std::vector<bool> seen(static_cast<std::size_t>(e.tasks), false);
+      for (const auto& m : e.merges) {
+        if (m.task >= 0 && m.task < e.tasks) seen[static_cast<std::size_t>(m.task)] = true;
+        std::printf("  task %d merged %d/%d done", m.task, m.done_jobs, m.share_jobs);
+      }
+      std::string missing;
+      for (int t = 0; t < e.tasks; ++t)
+        if (!seen[static_cast<std::size_t>(t)]) missing += (missing.empty() ? "" : ",") + std::to_string(t);
+      std::printf("%s\n", missing.empty() ? "" : ("  not merged yet: task " + missing).c_str());
+    }
   });
 }
 

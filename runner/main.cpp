@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   runner::add_fit_commands(app);
   runner::add_report_commands(app);
   runner::add_converge_command(app);
+  runner::add_cluster_commands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

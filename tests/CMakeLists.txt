@@ -43,6 +43,12 @@ regolith_test(runner_tests
   runner/report_test.cpp
   runner/converge_test.cpp
   runner/stability_test.cpp
+  runner/cluster_test.cpp
 )
 target_compile_definitions(runner_tests PRIVATE REGOLITH_BIN="$<TARGET_FILE:regolith>" REGOLITH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(runner_tests regolith)
+
+# A single-node SLURM started inside the test (Debian slurm-wlm and munge): export, submit,
+# cancel and resubmit a task, merge, and compare with a local run bit for bit.
+add_test(NAME slurm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:regolith> ${PROJECT_SOURCE_DIR})
+set_tests_properties(slurm PROPERTIES LABELS slurm TIMEOUT 900 ENVIRONMENT "${regolith_test_env}")
