@@ -371,6 +371,7 @@ TEST(Store, OlderSchemaIsMigratedForward) {
   {
     db::Connection c(db, db::Connection::Mode::read_write);
     c.exec("DROP TABLE fits; DROP TABLE surrogate_curves; DROP TABLE surrogates; DROP TABLE biaxial_tests; "
+           "DROP TABLE shard_merges; DROP TABLE exports; DROP TABLE shard_of; "
            "ALTER TABLE snapshots DROP COLUMN element_body; "
            "ALTER TABLE snapshots DROP COLUMN contact_pairs; ALTER TABLE results DROP COLUMN drive_work_J; "
            "ALTER TABLE results DROP COLUMN drive_dissipated_J; ALTER TABLE results DROP COLUMN drive_energy_balance; "
@@ -394,6 +395,7 @@ TEST(Store, OlderSchemaIsMigratedForward) {
   EXPECT_EQ(number(query(db, "SELECT count(inertial_number) + count(memory_bytes) FROM results")), 0);  // schema 6
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM surrogate_curves")), 0);
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM biaxial_tests")), 0);  // schema 7
+  EXPECT_EQ(number(query(db, "SELECT (SELECT count(*) FROM exports) + (SELECT count(*) FROM shard_merges)")), 0);  // schema 8
 }
 
 }  // namespace
