@@ -1,5 +1,7 @@
 // Cluster runs in the store: exports, shard stores and the exact merge of their results.
 #include <algorithm>
+#include <cctype>
+#include <cstdio>
 #include <ctime>
 #include <filesystem>
 
@@ -29,6 +31,21 @@ std::string joined(const std::vector<std::string>& cols, const std::string& pref
   std::string s;
   for (const std::string& c : cols) s += (s.empty() ? "" : ", ") + prefix + c;
   return s;
+}
+
+// A path as a URI's path: everything but unreserved characters and / percent-encoded.
+std::string uri_path(const std::string& p) {
+  std::string o;
+  for (unsigned char c : p) {
+    if (std::isalnum(c) || c == '/' || c == '.' || c == '_' || c == '-' || c == '~') {
+      o += static_cast<char>(c);
+    } else {
+      char h[4];
+      std::snprintf(h, sizeof h, "%%%02X", c);
+      o += h;
+    }
+  }
+  return o;
 }
 
 // Detaches the shard however the merge ends.
@@ -117,8 +134,10 @@ MergeReport Store::merge_shard(const std::string& shard_path, const std::string&
   std::error_code ec;
   const std::string shard_name = fs::weakly_canonical(shard_path, ec).string();
   {
+    // Read-only: the merge takes no lock on the shard, so a task still running keeps
+    // writing it (the merge sees what it had finished), and a shard on a read-only copy merges.
     Statement a = c_->prepare("ATTACH DATABASE ? AS shard");
-    a.bind(1, shard_path);
+    a.bind(1, "file:" + uri_path(fs::absolute(shard_path, ec).string()) + "?mode=ro");
     a.run();
   }
   Attached detach{*c_};
@@ -161,8 +180,9 @@ MergeReport Store::merge_shard(const std::string& shard_path, const std::string&
     throw MergeConflict(shard_path + " holds study '" + study + "' from another study file than this store's");
 
   const std::vector<std::string> result_cols = columns_of(*c_, "main", "results");
-  if (columns_of(*c_, "shard", "results") != result_cols)
-    throw MergeConflict(shard_path + "'s results table has other columns than this store's");
+  if (const std::vector<std::string> theirs = columns_of(*c_, "shard", "results"); theirs != result_cols)
+    throw MergeConflict(shard_path + "'s results table has " + std::to_string(theirs.size()) + " columns, this store's " +
+                        std::to_string(result_cols.size()) + ": it was made by another regolith version");
   std::vector<std::string> compared;
   for (const std::string& c : result_cols)
     if (std::find(run_facts.begin(), run_facts.end(), c) == run_facts.end()) compared.push_back(c);
@@ -213,8 +233,16 @@ MergeReport Store::merge_shard(const std::string& shard_path, const std::string&
                             "' in this store");
       mj = q.integer(0), mstatus = q.text(1);
     }
+    if (j.status == "failed") {
+      ++r.failed;
+      continue;
+    }
     if (j.status != "done") {
       ++r.unfinished;
+      continue;
+    }
+    if (mstatus == "cancelled") {  // cancelled here after the export: left as the user put it
+      ++r.cancelled;
       continue;
     }
     if (mstatus == "done") {
@@ -222,7 +250,9 @@ MergeReport Store::merge_shard(const std::string& shard_path, const std::string&
       for (const std::string& c : compared) {
         Statement q = c_->prepare("SELECT a." + c + " IS b." + c + " FROM main.results a, shard.results b WHERE a.job_id = ? AND b.job_id = ?");
         q.bind(1, mj).bind(2, j.id);
-        if (!q.step() || q.integer(0) != 1)
+        if (!q.step())
+          throw MergeConflict("job " + j.identity + " (" + j.label + ") is done in " + shard_path + " or here but has no results row");
+        if (q.integer(0) != 1)
           throw MergeConflict("job " + j.identity + " (" + j.label + "): results column " + c + " differs between this store and " +
                               shard_path + "; nothing of the shard was merged");
       }

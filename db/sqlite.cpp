@@ -6,7 +6,9 @@
 namespace db {
 
 Connection::Connection(const std::string& path, Mode mode) : path_(path) {
-  int flags = SQLITE_OPEN_NOMUTEX;
+  // URI filenames let a merge attach a shard read-only ("file:...?mode=ro"); Store::open
+  // keeps a plain path that starts with "file:" from being read as one.
+  int flags = SQLITE_OPEN_NOMUTEX | SQLITE_OPEN_URI;
   flags |= mode == Mode::read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE;
   if (mode == Mode::create) flags |= SQLITE_OPEN_CREATE;
   const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);

@@ -384,7 +384,9 @@ Store Store::open(const std::string& path, bool create, bool for_reading) {
     if (fs::is_directory(path, ec)) throw Error(path + " is a folder, not a database file");
     if (!g_open.count(key) && fs::file_size(path, ec) > 0 && !looks_like_sqlite(path)) not_ours(path, "not an SQLite file");
   }
-  auto c = std::make_unique<Connection>(path, exists ? Connection::Mode::read_write : Connection::Mode::create);
+  // Connections take URI filenames: a plain path that looks like one is made relative.
+  const std::string name = path.rfind("file:", 0) == 0 ? "./" + path : path;
+  auto c = std::make_unique<Connection>(name, exists ? Connection::Mode::read_write : Connection::Mode::create);
   ++g_open[key];
   lock.unlock();
   Store s(std::move(c), key);

@@ -164,7 +164,9 @@ struct MergeReport {
   int share = 0;       // jobs of the study in the shard
   int copied = 0;      // finished jobs whose results came in
   int identical = 0;   // finished jobs this store already held with the same results
-  int unfinished = 0;  // jobs the shard has not finished
+  int unfinished = 0;  // jobs the shard has not finished (pending or running there)
+  int failed = 0;      // jobs that failed in the shard (job retry there, then submit the task again)
+  int cancelled = 0;   // jobs cancelled in this store since the export: left cancelled
   int beds = 0;        // settled beds copied
   bool wrote = false;  // false: the merge changed nothing
 };

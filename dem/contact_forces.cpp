@@ -67,13 +67,12 @@ inline void respond(const PairConsts& pc, double sqrt_meff, bool touching, doubl
   }
 }
 
-// The disk-disk pass without rolling resistance, the hot loop of every dense bed. It is
-// written without branches or running sums so that the compiler vectorises it: each
-// contact's force, history and energy terms are computed lane by lane (every operation is
-// IEEE-exact per lane, and -ffp-contract=off keeps fused multiply-adds out), so the result
-// is the same bits on any vector width. The energy terms go to a small buffer and are summed
-// into kLanes fixed running sums, lane l taking every kLanes-th contact of the chunk: a
-// reduction whose order does not depend on the instruction set either.
+// The disk-disk pass without rolling resistance, vectorised: the hot loop of every dense bed.
+// It is written without branches or running sums so that the compiler vectorises it under
+// `omp simd`: each contact's force, history and energy terms are computed lane by lane, and
+// every operation is IEEE-exact per lane (-ffp-contract=off keeps fused multiply-adds out),
+// so the result is the scalar pass's bits on any vector width. The energy terms go to a small
+// buffer and are then summed in contact order, as the scalar pass sums them.
 struct DdArgs {
   const double *ex, *ey, *er;
   const std::uint32_t* ebody;
@@ -226,52 +225,13 @@ struct DdSums {
   dd_chunk_body(g, c0, c1, s);
 }
 #endif
-void dd_chunk_generic(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) { dd_chunk_body(g, c0, c1, s); }
 
+// The vectorised pass for an instruction set, or nullptr for the scalar pass. Without
+// AVX-512 the scalar pass is the faster (measured: regolith bench --isa), so it is the
+// automatic choice there.
 using DdChunkFn = void (*)(const DdArgs&, std::size_t, std::size_t, DdSums&);
 
-DdChunkFn dd_chunk_for(KernelIsa isa) {
-#ifdef REGOLITH_KERNEL_CLONES
-  if (isa == KernelIsa::automatic) {
-    __builtin_cpu_init();
-    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl") &&
-        __builtin_cpu_supports("avx512bw"))
-      return dd_chunk_v4;
-    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi2"))
-      return dd_chunk_v3;
-    return dd_chunk_generic;
-  }
-  if (isa == KernelIsa::avx512) return dd_chunk_v4;
-  if (isa == KernelIsa::avx2) return dd_chunk_v3;
-#endif
-  return dd_chunk_generic;
-}
-
-std::atomic<DdChunkFn> g_dd_chunk{nullptr};  // chosen on first use, or by set_kernel_isa()
-
-DdChunkFn dd_chunk() {
-  DdChunkFn f = g_dd_chunk.load(std::memory_order_relaxed);
-  if (!f) {
-    f = dd_chunk_for(KernelIsa::automatic);
-    g_dd_chunk.store(f, std::memory_order_relaxed);
-  }
-  return f;
-}
-
-}  // namespace
-
-void set_kernel_isa(KernelIsa isa) { g_dd_chunk.store(dd_chunk_for(isa), std::memory_order_relaxed); }
-
-KernelIsa kernel_isa() {
-#ifdef REGOLITH_KERNEL_CLONES
-  const DdChunkFn f = dd_chunk();
-  if (f == dd_chunk_v4) return KernelIsa::avx512;
-  if (f == dd_chunk_v3) return KernelIsa::avx2;
-#endif
-  return KernelIsa::generic;
-}
-
-bool kernel_isa_supported(KernelIsa isa) {
+bool cpu_has(KernelIsa isa) {
 #ifdef REGOLITH_KERNEL_CLONES
   __builtin_cpu_init();
   if (isa == KernelIsa::avx512)
@@ -280,9 +240,49 @@ bool kernel_isa_supported(KernelIsa isa) {
   if (isa == KernelIsa::avx2)
     return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi2");
 #endif
-  return isa == KernelIsa::generic || isa == KernelIsa::automatic;
+  return isa == KernelIsa::scalar || isa == KernelIsa::automatic;
 }
 
+DdChunkFn dd_chunk_for(KernelIsa isa) {
+#ifdef REGOLITH_KERNEL_CLONES
+  if (isa == KernelIsa::automatic) isa = cpu_has(KernelIsa::avx512) ? KernelIsa::avx512 : KernelIsa::scalar;
+  if (isa == KernelIsa::avx512) return dd_chunk_v4;
+  if (isa == KernelIsa::avx2) return dd_chunk_v3;
+#endif
+  return nullptr;
+}
+
+struct KernelChoice {
+  std::atomic<bool> made{false};
+  std::atomic<DdChunkFn> fn{nullptr};
+};
+KernelChoice g_kernel;  // chosen on first use, or by set_kernel_isa()
+
+DdChunkFn dd_chunk() {
+  if (!g_kernel.made.load(std::memory_order_acquire)) {
+    g_kernel.fn.store(dd_chunk_for(KernelIsa::automatic), std::memory_order_relaxed);
+    g_kernel.made.store(true, std::memory_order_release);
+  }
+  return g_kernel.fn.load(std::memory_order_relaxed);
+}
+
+}  // namespace
+
+void set_kernel_isa(KernelIsa isa) {
+  g_kernel.fn.store(dd_chunk_for(isa), std::memory_order_relaxed);
+  g_kernel.made.store(true, std::memory_order_release);
+}
+
+KernelIsa kernel_isa() {
+#ifdef REGOLITH_KERNEL_CLONES
+  const DdChunkFn f = dd_chunk();
+  if (f == dd_chunk_v4) return KernelIsa::avx512;
+  if (f == dd_chunk_v3) return KernelIsa::avx2;
+#endif
+  return KernelIsa::scalar;
+}
+
+bool kernel_isa_supported(KernelIsa isa) { return cpu_has(isa); }
 
 void World::compute_forces(bool update_history) {
   if (pair_consts_.size() != materials_.pairs().size()) {
@@ -401,15 +401,18 @@ void World::compute_forces(bool update_history) {
       ct_out_[c] = {fx, fy, {ta, tb}};
     }
   };
+  const DdChunkFn kernel = dd_chunk();
   if (rolling_on_) {
     for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) { dd.template operator()<true>(k, b, e); });
     for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<true>(k, b, e); });
+  } else if (!kernel) {
+    for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) { dd.template operator()<false>(k, b, e); });
+    for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
   } else {
     const std::size_t np = pcs.size();
     const DdArgs g{ex, ey, er, ebody, bx, by, bvx, bvy, bw, ca, cb, cpair, csm, cspring, reinterpret_cast<double*>(out),
                    pair_soa_.data(), pair_soa_.data() + np, pair_soa_.data() + 2 * np, pair_soa_.data() + 3 * np,
                    pair_soa_.data() + 4 * np, pair_soa_.data() + 5 * np, dt, step_dt};
-    const DdChunkFn kernel = dd_chunk();
     for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) {
       DdSums s;
       kernel(g, b, e, s);

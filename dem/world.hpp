@@ -22,10 +22,12 @@ inline constexpr int kPhysicsVersion = 2;
 enum class StopReason : std::uint8_t { none, non_finite, left_domain, overlap, energy_growth };
 const char* to_string(StopReason r);
 
-// Instruction sets of the disk-disk force pass. Every one gives the same bits (the pass is
-// written so that its vector width cannot change a result); automatic takes the widest this
-// CPU has. For tests and benchmarks; process-wide.
-enum class KernelIsa : std::uint8_t { automatic, generic, avx2, avx512 };
+// The disk-disk force pass: scalar, or vectorised for AVX2 or AVX-512. Every one gives the
+// same bits (the vector pass is written so that its width cannot change a result, and sums
+// in contact order as the scalar one does); automatic takes AVX-512 where the CPU has it and
+// the scalar pass elsewhere (faster than AVX2's vectors, measured on an AMD EPYC). For tests
+// and benchmarks; process-wide.
+enum class KernelIsa : std::uint8_t { automatic, scalar, avx2, avx512 };
 void set_kernel_isa(KernelIsa isa);
 KernelIsa kernel_isa();  // the one in use
 bool kernel_isa_supported(KernelIsa isa);

@@ -45,7 +45,7 @@ const char* isa_name(dem::KernelIsa isa) {
   switch (isa) {
     case dem::KernelIsa::avx512: return "avx512";
     case dem::KernelIsa::avx2: return "avx2";
-    case dem::KernelIsa::generic: return "generic";
+    case dem::KernelIsa::scalar: return "scalar";
     case dem::KernelIsa::automatic: break;
   }
   return "auto";
@@ -54,10 +54,10 @@ const char* isa_name(dem::KernelIsa isa) {
 void run_bench(const BenchOptions& opt) {
   const dem::KernelIsa isa = opt.isa == "avx512" ? dem::KernelIsa::avx512
                              : opt.isa == "avx2" ? dem::KernelIsa::avx2
-                             : opt.isa == "generic" ? dem::KernelIsa::generic
+                             : opt.isa == "scalar" ? dem::KernelIsa::scalar
                                                     : dem::KernelIsa::automatic;
   if (!dem::kernel_isa_supported(isa))
-    throw std::runtime_error("--isa " + opt.isa + ": this CPU does not have it (choose auto, generic" +
+    throw std::runtime_error("--isa " + opt.isa + ": this CPU does not have it (choose auto, scalar" +
                              std::string(dem::kernel_isa_supported(dem::KernelIsa::avx2) ? ", avx2" : "") + ")");
   dem::set_kernel_isa(isa);
   std::vector<BenchRow> rows;
@@ -158,9 +158,9 @@ void add_bench_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seed", opt->seed, "seed of the bed")->capture_default_str();
   cmd->add_option("--isa", opt->isa,
-                  "instruction set of the disk-disk force pass: auto (the widest this CPU has), generic, avx2 or avx512; "
-                  "every one gives the same bits")
-      ->check(CLI::IsMember({"auto", "generic", "avx2", "avx512"}))
+                  "disk-disk force pass: auto (avx512 where the CPU has it, else scalar), scalar, or vectorised for avx2 "
+                  "or avx512; every one gives the same bits")
+      ->check(CLI::IsMember({"auto", "scalar", "avx2", "avx512"}))
       ->capture_default_str();
   cmd->add_option("--format", opt->format, "table or json")->check(CLI::IsMember({"table", "json"}));
   cmd->callback([opt] { run_bench(*opt); });

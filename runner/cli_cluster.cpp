@@ -1,6 +1,11 @@
 // `regolith export slurm`, `regolith worker`, `regolith merge`: a study on a SLURM cluster
 // without a database server and without one SQLite file shared over a network file system.
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include <chrono>
 #include <cstdio>
@@ -31,6 +36,7 @@ namespace fs = std::filesystem;
 struct ExportOptions {
   std::string db = "regolith.db", study, out, partition, time = "24:00:00";
   int tasks = 0, max_running = 0, cpus_per_task = 2, mem_per_cpu = 2048;
+  double checkpoint_s = 60;
 };
 
 std::string absolute(const std::string& p) {
@@ -52,12 +58,17 @@ std::string job_name(const std::string& study) {
   return s;
 }
 
-// An #SBATCH value: double-quoted when it holds a space (sbatch reads quotes there).
-std::string sbatch_value(const std::string& v) {
-  if (v.find_first_of(" \t'\"") == std::string::npos) return v;
-  if (v.find('"') != std::string::npos)
-    throw std::invalid_argument("path '" + v + "' holds a double quote, which an #SBATCH line cannot carry: choose another --out");
-  return "\"" + v + "\"";
+// An #SBATCH file name: double-quoted with \\ and \" escaped (sbatch reads quotes and
+// backslashes there, and an unquoted # would start a comment), and % doubled so that SLURM's
+// file-name patterns (%a, %j) leave the folder's own % alone.
+std::string sbatch_path(const std::string& dir, const std::string& pattern) {
+  std::string o = "\"";
+  for (char c : dir) {
+    if (c == '\\' || c == '"') o += '\\';
+    o += c;
+    if (c == '%') o += '%';
+  }
+  return o + pattern + "\"";
 }
 
 void write_file(const fs::path& p, const std::string& text, bool executable = false) {
@@ -75,7 +86,8 @@ void write_file(const fs::path& p, const std::string& text, bool executable = fa
 
 void run_export(const ExportOptions& o) {
   if (o.out.empty()) throw std::invalid_argument("--out DIR is required: the folder for the manifest, the script and the shards");
-  if (o.tasks < 0) throw std::invalid_argument("--tasks = " + std::to_string(o.tasks) + " must be at least 1 (0: one per job, at most 16)");
+  if (o.tasks < 0) throw std::invalid_argument("--tasks = " + std::to_string(o.tasks) + " must be >= 0 (0: one per job, at most 16)");
+  if (!(o.checkpoint_s > 0)) throw std::invalid_argument("--checkpoint-s must be > 0");
   if (o.max_running < 0) throw std::invalid_argument("--max-running = " + std::to_string(o.max_running) + " must be >= 0 (0: no limit)");
   if (o.cpus_per_task < 1) throw std::invalid_argument("--cpus-per-task = " + std::to_string(o.cpus_per_task) + " must be at least 1");
   if (o.mem_per_cpu < 1) throw std::invalid_argument("--mem-per-cpu = " + std::to_string(o.mem_per_cpu) + " must be at least 1 (MB)");
@@ -136,11 +148,12 @@ void run_export(const ExportOptions& o) {
   script += "#SBATCH --mem-per-cpu=" + std::to_string(o.mem_per_cpu) + "\n";
   script += "#SBATCH --time=" + o.time + "\n";
   if (!o.partition.empty()) script += "#SBATCH --partition=" + o.partition + "\n";
-  script += "#SBATCH --output=" + sbatch_value((dir / "logs" / "task-%a.out").string()) + "\n";
+  script += "#SBATCH --output=" + sbatch_path((dir / "logs").string(), "/task-%a.out") + "\n";
   script += "#SBATCH --open-mode=append\n";
   script += "#SBATCH --requeue\n";
   script += "exec " + shell_quote(exe) + " worker --manifest " + shell_quote((dir / "manifest").string()) +
-            " --task \"$SLURM_ARRAY_TASK_ID\" --out " + shell_quote((dir / "shards").string()) + "\n";
+            " --task \"$SLURM_ARRAY_TASK_ID\" --out " + shell_quote((dir / "shards").string()) + " --checkpoint-s " +
+            std::to_string(o.checkpoint_s) + "\n";
 
   std::string readme = "regolith: study '" + m.study + "' exported for SLURM (export " + m.export_id + ")\n\n";
   readme += std::to_string(pending.size()) + " pending jobs in " + std::to_string(tasks) +
@@ -155,19 +168,24 @@ void run_export(const ExportOptions& o) {
   readme += "\nSubmit (at most " + std::to_string(max_running) + " tasks at once):\n  sbatch " + shell_quote((dir / "submit.sbatch").string()) + "\n";
   readme += "\nWatch:\n  squeue --name=" + job_name(m.study) + "\n";
   readme += "  tail -f " + shell_quote((dir / "logs").string()) + "/task-0.out\n";
-  readme += "  " + shell_quote(exe) + " status --db " + shell_quote((dir / "shards").string()) + "/task-0.db\n";
+  readme += "  " + shell_quote(exe) + " status --db " + shell_quote((dir / "shards").string()) +
+            "/task-0.db   (once task 0 has ended, if the shards are on a network file system)\n";
   readme += "\nMerge into the study's store (any time; again as more tasks finish -- merging twice changes nothing):\n";
   readme += "  " + shell_quote(exe) + " merge " + shell_quote(db_abs) + " " + shell_quote((dir / "shards").string()) + "/task-*.db\n";
   readme += "  " + shell_quote(exe) + " status --db " + shell_quote(db_abs) + " --study " + shell_quote(m.study) + "\n";
-  readme += "\nA task that was cancelled, timed out or failed resumes from its checkpoint when submitted again:\n";
+  readme += "\nA task that was cancelled, ran out of time or lost its node resumes from its checkpoints when\n"
+            "submitted again (a job that failed its attempts stays failed: `regolith job retry` on the shard):\n";
   readme += "  sbatch --array=K " + shell_quote((dir / "submit.sbatch").string()) + "\n";
-  readme += "\nThe shards are SQLite files with the store's schema, one writer each: keep them on any file\n"
-            "system the nodes share; the study's own store is only written by the merge.\n";
+  readme += "\nThe shards are SQLite files with the store's schema, one writer each (the task running it): keep\n"
+            "them on a file system the nodes share, and run status and merge on a shard once its task has\n"
+            "ended if that file system is a network one (SQLite's WAL mode needs one host). Apart from the\n"
+            "record of this export, the study's own store is written only by the merge.\n";
 
   write_file(dir / "submit.sbatch", script, true);
   write_file(dir / "README.txt", readme);
-  write_file(dir / "manifest", manifest_text(m));  // last: its presence means the export is whole
+  // Recorded before the manifest: its shards are only merged into a store that knows the export.
   store.record_export(m.export_id, m.study, dir.string(), tasks, static_cast<int>(pending.size()));
+  write_file(dir / "manifest", manifest_text(m));  // last: its presence means the export is whole
   std::printf("exported study '%s': %zu pending jobs in %d tasks (export %s)\n", m.study.c_str(), pending.size(), tasks,
               m.export_id.c_str());
   for (int t = 0; t < tasks; ++t) std::printf("  task %d: cost %.3g\n", t, load[static_cast<std::size_t>(t)]);
@@ -198,8 +216,9 @@ void run_worker(const WorkerOptions& o) {
     const auto e = expected.find(j.job.identity);
     if (e == expected.end() || e->second != j.job.params)
       throw std::invalid_argument("job " + j.job.identity + " (" + j.job.label + ") of " + o.manifest +
-                                  " is not a job of its study file as this regolith expands it: the manifest was changed or "
-                                  "comes from another engine version");
+                                  (e == expected.end() ? " is not a job of its study file as this regolith expands it"
+                                                       : " has other parameters than its study file gives it here") +
+                                  ": the manifest was changed or comes from another engine version");
     share.push_back(j.job);
   }
   if (share.empty()) {
@@ -208,6 +227,14 @@ void run_worker(const WorkerOptions& o) {
   }
   fs::create_directories(o.out);
   const std::string shard = (fs::path(o.out) / ("task-" + std::to_string(o.task) + ".db")).string();
+  // One worker per shard: a second copy of the task (submitted while the first still runs, or
+  // requeued while the old process lives on) would take the first one's jobs.
+  const std::string lock_path = shard + ".lock";
+  const int lock = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock < 0) throw std::runtime_error("cannot open " + lock_path + ": " + std::strerror(errno));
+  if (::flock(lock, LOCK_EX | LOCK_NB) != 0)
+    throw std::runtime_error("task " + std::to_string(o.task) + " is already running on " + shard +
+                             " (another worker holds " + lock_path + "); not starting a second copy");
   {
     db::Store store = db::Store::open(shard, true);
     const auto of = store.shard_of();
@@ -232,6 +259,7 @@ void run_worker(const WorkerOptions& o) {
   r.threads = threads;
   r.checkpoint_s = o.checkpoint_s;
   run_jobs(r);
+  ::close(lock);
 }
 
 struct MergeOptions {
@@ -255,12 +283,19 @@ void run_merge(const MergeOptions& o) {
       }
       const db::MergeReport r = store.merge_shard(path, study, run_fact_columns());
       studies.insert(study);
+      std::string extra;
+      if (r.failed > 0) extra += ", " + std::to_string(r.failed) + " failed there";
+      if (r.cancelled > 0) extra += ", " + std::to_string(r.cancelled) + " cancelled here";
+      if (r.beds > 0) extra += ", " + std::to_string(r.beds) + " bed(s)";
       std::printf("task %d of export %s (%s): %d of %d jobs came in, %d were here already with the same results, %d unfinished%s%s\n",
-                  r.task, r.export_id.c_str(), path.c_str(), r.copied, r.share, r.identical, r.unfinished,
-                  r.beds > 0 ? (", " + std::to_string(r.beds) + " bed(s)").c_str() : "", r.wrote ? "" : " (nothing changed)");
+                  r.task, r.export_id.c_str(), path.c_str(), r.copied, r.share, r.identical, r.unfinished, extra.c_str(),
+                  r.wrote ? "" : " (nothing changed)");
     } catch (const db::MergeConflict& e) {
       ++conflicts;
       std::fprintf(stderr, "regolith merge: refused: %s\n", e.what());
+    } catch (const db::Error& e) {  // not a shard, damaged, unreadable: the others still merge
+      ++conflicts;
+      std::fprintf(stderr, "regolith merge: refused %s: %s\n", path.c_str(), e.what());
     }
   }
   for (const std::string& s : studies) {
@@ -285,8 +320,8 @@ void add_cluster_commands(CLI::App& app) {
       "Write DIR/submit.sbatch (a SLURM job array calling `regolith worker`), DIR/manifest (the study's\n"
       "pending jobs split into --tasks shares balanced by cost estimate) and DIR/README.txt (how to submit,\n"
       "watch and merge). Each task runs into its own shard store under DIR/shards; `regolith merge` brings\n"
-      "the results back. The store itself is only written by the merge: no database server, no SQLite file\n"
-      "shared over a network file system.");
+      "the results back. Apart from the record of the export, the store is written only by the merge: no\n"
+      "database server, no SQLite file shared over a network file system.");
   slurm->add_option("study", eo->study, "study name (regolith study list)")->required();
   slurm->add_option("--out", eo->out, "folder for the manifest, the script, the logs and the shards")->required();
   slurm->add_option("--db", eo->db, "the store, an SQLite file")->capture_default_str();
@@ -297,6 +332,8 @@ void add_cluster_commands(CLI::App& app) {
       ->capture_default_str();
   slurm->add_option("--cpus-per-task", eo->cpus_per_task, "cores per task; the worker runs that many threads")->capture_default_str();
   slurm->add_option("--mem-per-cpu", eo->mem_per_cpu, "memory per core, MB")->capture_default_str();
+  slurm->add_option("--checkpoint-s", eo->checkpoint_s, "seconds between checkpoints of a running job, in every task")
+      ->capture_default_str();
   slurm->callback([eo] { run_export(*eo); });
 
   auto wo = std::make_shared<WorkerOptions>();

@@ -65,11 +65,15 @@ std::vector<int> lpt_shares(const std::vector<db::NewJob>& jobs, int tasks) {
     return jobs[a].identity < jobs[b].identity;
   });
   std::vector<double> load(static_cast<std::size_t>(tasks), 0.0);
+  std::vector<int> count(static_cast<std::size_t>(tasks), 0);
   std::vector<int> share(jobs.size(), 0);
   for (std::size_t k : order) {
-    const auto least = std::min_element(load.begin(), load.end());  // the first of equals
-    share[k] = static_cast<int>(least - load.begin());
-    *least += jobs[k].cost;
+    std::size_t best = 0;
+    for (std::size_t t = 1; t < load.size(); ++t)
+      if (load[t] < load[best] || (load[t] == load[best] && count[t] < count[best])) best = t;
+    share[k] = static_cast<int>(best);
+    load[best] += jobs[k].cost;
+    ++count[best];
   }
   return share;
 }
@@ -138,7 +142,8 @@ Manifest parse_manifest(const std::string& text, const std::string& source) {
       m.jobs.push_back(j);
       continue;
     }
-    if (f.size() != 2) throw std::runtime_error(where + ": '" + key + "' takes one field");
+    if (f.size() != 2)
+      throw std::runtime_error(where + ": '" + key + "' takes one field, this line has " + std::to_string(f.size() - 1));
     if (key == "export") m.export_id = f[1];
     else if (key == "study") m.study = unescape(f[1], where);
     else if (key == "description") m.description = unescape(f[1], where);
@@ -156,8 +161,9 @@ Manifest parse_manifest(const std::string& text, const std::string& source) {
   }
   if (!magic) throw std::runtime_error(source + " is empty, not a regolith manifest");
   if (!ended) throw std::runtime_error(source + " ends early (no end line): it was cut short");
-  if (m.export_id.empty() || m.study.empty() || m.tasks < 1)
-    throw std::runtime_error(source + " lacks its export id, study or task count");
+  if (m.export_id.empty()) throw std::runtime_error(source + " has no export line");
+  if (m.study.empty()) throw std::runtime_error(source + " has no study line");
+  if (m.tasks < 1) throw std::runtime_error(source + ": tasks = " + std::to_string(m.tasks) + ", at least 1 expected");
   return m;
 }
 

@@ -17,11 +17,12 @@ struct Manifest {
     int task = 0;
     db::NewJob job;
   };
-  std::vector<Job> jobs;  // task order, then longest first
+  std::vector<Job> jobs;  // task order, identity order within a task
 };
 
 // Shares by longest-processing-time: jobs by falling cost (identity breaks ties), each to the
-// share with the least cost so far (the lowest index breaks ties). Returns the share of each
+// share with the least cost so far, then the fewest jobs (so that jobs without a cost spread
+// out), then the lowest index. Returns the share of each
 // job, in the order given.
 std::vector<int> lpt_shares(const std::vector<db::NewJob>& jobs, int tasks);
 

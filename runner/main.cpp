@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
       "  regolith query \"SELECT label, dp_over_w FROM results_by_job\"   read-only SQL; --schema documents it\n"
       "  regolith fit tiny; regolith surrogate build tiny   traction curves and the surrogate table\n"
       "  regolith report tiny --out out/tiny    CSV, plots, pictures and index.html\n"
+      "On a SLURM cluster: regolith export slurm tiny --out run1; sbatch run1/submit.sbatch;\n"
+      "  regolith merge regolith.db run1/shards/task-*.db   (run1/README.txt says it all for that folder)\n"
       "Every command has its own --help.");
   app.require_subcommand(1);
   app.set_version_flag("--version", "regolith 0.1.0");

@@ -69,8 +69,8 @@ TEST(World, DisksOnlyBedIsBitIdenticalAcrossThreads) {
   }
 }
 
-// The disk-disk force pass is compiled for several instruction sets; each must give the bits
-// of the plain one (its vector width may not change a result), on disks and on clumps.
+// The disk-disk force pass exists twice, scalar and vectorised (compiled for AVX2 and
+// AVX-512): each must give the scalar pass's bits, on disks and on clumps.
 TEST(World, EveryInstructionSetGivesTheSameBits) {
   for (const bool clumps : {false, true}) {
     scenes::DenseBedSpec spec;
@@ -79,14 +79,14 @@ TEST(World, EveryInstructionSetGivesTheSameBits) {
     const std::vector<std::uint8_t> bed = scenes::make_dense_bed(spec).save();
     std::uint64_t reference = 0;
     int compared = 0;
-    for (const KernelIsa isa : {KernelIsa::generic, KernelIsa::avx2, KernelIsa::avx512}) {
+    for (const KernelIsa isa : {KernelIsa::scalar, KernelIsa::avx2, KernelIsa::avx512}) {
       if (!kernel_isa_supported(isa)) continue;
       set_kernel_isa(isa);
       ASSERT_EQ(kernel_isa(), isa);
       World w = World::load(bed);
       ASSERT_TRUE(w.run(3000).ok()) << w.status().message;
       ASSERT_GT(w.counters().touching, 200);  // a contact network, not a gas
-      if (isa == KernelIsa::generic) reference = w.state_hash();
+      if (isa == KernelIsa::scalar) reference = w.state_hash();
       EXPECT_EQ(w.state_hash(), reference) << "instruction set " << static_cast<int>(isa) << (clumps ? ", clumps" : ", disks");
       ++compared;
     }

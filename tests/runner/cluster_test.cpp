@@ -79,15 +79,25 @@ db::Store make_store(const std::string& path, const std::string& spec, const std
   return s;
 }
 
-// Runs every pending job of the shard to a result whose dp_over_w is given per identity.
-void finish_all(db::Store& shard, const std::map<std::string, double>& dp) {
+// Runs every pending job of the shard to a result whose dp_over_w is given per identity
+// (load_N left out when with_load is false, its last series sample's slip as given).
+void finish_all(db::Store& shard, const std::map<std::string, double>& dp, bool with_load = true, double slip = 0.3) {
   while (auto c = shard.claim("test:1", "s", 120, 3)) {
     db::ResultRow row;
-    row.numbers = {{"dp_over_w", dp.at(c->identity)}, {"load_N", 9.81}, {"wall_seconds", 1.0 + c->id}};
+    row.numbers = {{"dp_over_w", dp.at(c->identity)}, {"wall_seconds", 1.0 + c->id}};
+    if (with_load) row.numbers.emplace_back("load_N", 9.81);
     row.texts = {{"bed_key", "k"}};
-    std::vector<db::SeriesRow> series{{0, 0, 1, 2, 3, 4, 5, 6, 0.3}, {0.1, 0.01, 1.5, 2, 3, 4, 5, 6, 0.3}};
+    std::vector<db::SeriesRow> series{{0, 0, 1, 2, 3, 4, 5, 6, 0.3}, {0.1, 0.01, 1.5, 2, 3, 4, 5, 6, slip}};
     ASSERT_TRUE(shard.finish(c->id, c->token, row, series, {}));
   }
+}
+
+// A shard of task 0 of export e1 holding the given jobs, finished as finish_all does.
+void finished_shard(const std::string& path, const std::vector<db::NewJob>& jobs, const std::map<std::string, double>& dp,
+                    bool with_load = true, double slip = 0.3) {
+  db::Store shard = make_store(path, "spec", jobs);
+  shard.set_shard_of({"e1", "s", 0});
+  finish_all(shard, dp, with_load, slip);
 }
 
 TEST(Cluster, MergeIsExactIdempotentAndRefusesWhatDoesNotBelong) {
@@ -176,6 +186,41 @@ TEST(Cluster, MergeIsExactIdempotentAndRefusesWhatDoesNotBelong) {
     shard.connection().exec("UPDATE results SET wall_seconds = 99");
   }
   EXPECT_EQ(main.merge_shard(dir / "slower.db", "s", facts).identical, 1);
+}
+
+// A conflict on any job of a shard writes nothing of it, and a missing value, a different
+// series or a different result each count as a conflict.
+TEST(Cluster, AConflictAnywhereInAShardWritesNothingOfIt) {
+  test_process::TempDir dir;
+  const std::vector<db::NewJob> jobs{{"a1", "{\"slip\":0.1}", "slip=0.1", 2}, {"b2", "{\"slip\":0.5}", "slip=0.5", 1}};
+  db::Store main = make_store(dir / "main.db", "spec", jobs);
+  main.record_export("e1", "s", dir.path.string(), 1, 2);
+  const std::vector<std::string>& facts = runner::run_fact_columns();
+  finished_shard(dir / "b.db", {jobs[1]}, {{"b2", 0.5}});
+  ASSERT_EQ(main.merge_shard(dir / "b.db", "s", facts).copied, 1);
+
+  const auto refused = [&](const std::string& shard, const std::string& what) {
+    try {
+      main.merge_shard(shard, "s", facts);
+      ADD_FAILURE() << shard << " was merged";
+    } catch (const db::MergeConflict& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(main.jobs("s", "done").size(), 1u) << "a1 must not have come in with " << shard;
+  };
+  // a1 (first in identity order) would copy, b2 then conflicts: a1 must not stay copied.
+  finished_shard(dir / "ab.db", jobs, {{"a1", 0.25}, {"b2", 0.75}});
+  refused(dir / "ab.db", "dp_over_w");
+  finished_shard(dir / "null.db", jobs, {{"a1", 0.25}, {"b2", 0.5}}, false);
+  refused(dir / "null.db", "load_N");  // NULL there, 9.81 here
+  finished_shard(dir / "series.db", jobs, {{"a1", 0.25}, {"b2", 0.5}}, true, 0.31);
+  refused(dir / "series.db", "series");
+  // The same results merge; the store then holds both.
+  finished_shard(dir / "good.db", jobs, {{"a1", 0.25}, {"b2", 0.5}});
+  const db::MergeReport r = main.merge_shard(dir / "good.db", "s", facts);
+  EXPECT_EQ(r.copied, 1);
+  EXPECT_EQ(r.identical, 1);
+  EXPECT_EQ(main.jobs("s", "done").size(), 2u);
 }
 
 }  // namespace

@@ -18,6 +18,11 @@ work=$(mktemp -d /tmp/regolith-slurm.XXXXXX)
 chmod 755 "$work"
 pids=()
 cleanup() {
+  # Jobs first: slurmd leaves running steps alone when it stops.
+  if [[ -n ${SLURM_CONF:-} ]]; then
+    scancel --user="$(id -un)" 2>/dev/null || true
+    for _ in $(seq 150); do [[ -z $(squeue -h -o %i 2>/dev/null) ]] && break; sleep 0.2; done
+  fi
   for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
   for p in "${pids[@]}"; do
     for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
@@ -27,7 +32,12 @@ cleanup() {
 }
 trap cleanup EXIT
 
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+# Two distinct free ports, held together while they are chosen.
+read -r ctld_port d_port < <(python3 -c '
+import socket
+a, b = socket.socket(), socket.socket()
+a.bind(("127.0.0.1", 0)); b.bind(("127.0.0.1", 0))
+print(a.getsockname()[1], b.getsockname()[1])')
 
 # munge, with its own key and socket, as user munge when we are root.
 mkdir -p "$work/munge"
@@ -53,8 +63,8 @@ mkdir -p "$work/ctld" "$work/d"
 cat >"$work/slurm.conf" <<EOF
 ClusterName=regolith-test
 SlurmctldHost=localhost
-SlurmctldPort=$(free_port)
-SlurmdPort=$(free_port)
+SlurmctldPort=$ctld_port
+SlurmdPort=$d_port
 AuthType=auth/munge
 CredType=cred/munge
 AuthInfo=socket=$work/munge/socket
@@ -95,33 +105,34 @@ cd "$work"
 "$regolith" run --db local.db --log-s 600 2>/dev/null
 "$regolith" study add "$src/studies/tiny.toml" --db main.db >/dev/null
 "$regolith" export slurm tiny --db main.db --out "$work/exp" --tasks 3 --max-running 2 --cpus-per-task 1 \
-  --mem-per-cpu 500 --time 00:20:00 >/dev/null
+  --mem-per-cpu 500 --time 00:20:00 --checkpoint-s 2 >/dev/null
 [[ -f $work/exp/submit.sbatch && -f $work/exp/manifest && -f $work/exp/README.txt ]] || fail "export wrote no script"
 
 wait_array() {  # until no task of the array is queued or running
   local id=$1
-  for _ in $(seq 3000); do
+  for _ in $(seq 1500); do
     [[ -z $(squeue -h -j "$id" -o %i 2>/dev/null) ]] && return 0
     sleep 0.2
   done
-  fail "array $id still in the queue after 10 min: $(squeue -j "$id")"
+  fail "array $id still in the queue after 5 min: $(squeue -j "$id")"
 }
-running_in() {  # jobs of a shard running with some progress
+checkpointed_in() {  # running jobs of a shard with a checkpoint and most of the job still ahead
   [[ -f $1 ]] || { echo 0; return; }
-  "$regolith" query --db "$1" --format csv "SELECT count(*) FROM jobs WHERE status = 'running' AND progress > 0.05" 2>/dev/null | tail -1
+  "$regolith" query --db "$1" --format csv \
+    "SELECT count(*) FROM checkpoints c JOIN jobs j ON j.id = c.job_id WHERE j.status = 'running' AND c.progress < 0.6" \
+    2>/dev/null | tail -1 || echo 0
 }
 
 array=$(sbatch --parsable "$work/exp/submit.sbatch")
 array=${array%%;*}
 say "submitted array $array"
-# Cancel task 2 while it is inside a job.
+# Cancel task 2 while it is inside a job (checkpoints every 2 s: the first one says it is).
 shard2=$work/exp/shards/task-2.db
-for _ in $(seq 3000); do [[ $(running_in "$shard2") -ge 1 ]] && break; sleep 0.2; done
-[[ $(running_in "$shard2") -ge 1 ]] || fail "task 2 never ran a job: $(cat "$work/exp/logs/task-2.out" 2>/dev/null)"
+for _ in $(seq 1500); do [[ $(checkpointed_in "$shard2") -ge 1 ]] && break; sleep 0.1; done
+[[ $(checkpointed_in "$shard2") -ge 1 ]] || fail "task 2 never checkpointed a job: $(cat "$work/exp/logs/task-2.out" 2>/dev/null)"
 scancel "${array}_2"
-say "cancelled task 2 mid-job"
+say "cancelled task 2 inside a job"
 wait_array "$array"
-grep -q "checkpoint" "$work/exp/logs/task-2.out" || true
 
 "$regolith" merge main.db "$work"/exp/shards/task-*.db >"$work/merge1.txt" || fail "first merge: $(cat "$work/merge1.txt")"
 pending=$("$regolith" query --db main.db --format csv "SELECT count(*) FROM jobs WHERE status != 'done'" | tail -1)
@@ -145,7 +156,7 @@ dump() {
   "$regolith" query --db "$1" --format csv "SELECT j.identity, $cols FROM results r JOIN jobs j ON j.id = r.job_id ORDER BY j.identity"
   "$regolith" query --db "$1" --format csv "SELECT j.identity, s.* FROM series s JOIN jobs j ON j.id = s.job_id ORDER BY j.identity, s.idx" | cut -d, -f1,3-
   "$regolith" query --db "$1" --format csv \
-    "SELECT j.identity, s.idx, s.t_s, s.wheel_x_m, s.wheel_y_m, s.wheel_angle_rad, s.elements, s.contacts, hex(s.element_data), hex(s.contact_data) FROM snapshots s JOIN jobs j ON j.id = s.job_id ORDER BY j.identity, s.idx"
+    "SELECT j.identity, s.idx, s.t_s, s.wheel_x_m, s.wheel_y_m, s.wheel_angle_rad, s.elements, s.contacts, hex(s.element_data), hex(s.contact_data), hex(s.element_body), hex(s.contact_pairs) FROM snapshots s JOIN jobs j ON j.id = s.job_id ORDER BY j.identity, s.idx"
 }
 dump local.db >"$work/local.csv"
 dump main.db >"$work/merged.csv"
