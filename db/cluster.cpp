@@ -2,20 +2,12 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 
 #include "db/store.hpp"
 
 namespace db {
 namespace {
-
-std::string utc_time() {
-  const std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
 
 // A table's columns in schema order, job_id left out.
 std::vector<std::string> columns_of(Connection& c, const std::string& schema, const std::string& table) {
@@ -74,7 +66,7 @@ std::vector<NewJob> Store::pending_jobs(const std::string& study) {
 void Store::record_export(const std::string& id, const std::string& study, const std::string& dir, int tasks, int jobs) {
   Statement q = c_->prepare(
       "INSERT INTO exports (id, study_id, dir, tasks, jobs, created) SELECT ?, id, ?, ?, ?, ? FROM studies WHERE name = ?");
-  q.bind_all(id, dir, tasks, jobs, utc_time(), study);
+  q.bind_all(id, dir, tasks, jobs, utc_now(), study);
   q.run();
   if (c_->changes() != 1) throw Error("no study named '" + study + "' to record the export of");
 }
@@ -311,7 +303,7 @@ MergeReport Store::merge_shard(const std::string& shard_path, const std::string&
         "INSERT INTO main.shard_merges (export_id, task, shard, share_jobs, done_jobs, merged_jobs, merged) VALUES (?, ?, ?, ?, ?, ?, ?) "
         "ON CONFLICT (export_id, task) DO UPDATE SET shard = excluded.shard, share_jobs = excluded.share_jobs, "
         "done_jobs = excluded.done_jobs, merged_jobs = merged_jobs + excluded.merged_jobs, merged = excluded.merged");
-    q.bind_all(r.export_id, r.task, shard_name, r.share, done, r.copied, utc_time());
+    q.bind_all(r.export_id, r.task, shard_name, r.share, done, r.copied, utc_now());
     q.run();
     r.wrote = true;
   }

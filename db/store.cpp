@@ -295,13 +295,6 @@ const std::vector<Table>& tables() {
   return t;
 }
 
-std::string utc_now() {
-  const std::time_t t = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-  return buf;
-}
-
 [[noreturn]] void not_ours(const std::string& path, const std::string& why) {
   throw Error(path + " is not a regolith database (" + why + "); it was left untouched");
 }
@@ -325,6 +318,13 @@ std::string this_worker() {
   char h[256] = {};
   gethostname(h, sizeof h - 1);
   return std::string(h) + ":" + std::to_string(getpid());
+}
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
 }
 
 double now_seconds() {

@@ -281,5 +281,6 @@ class Store {
 // "host:pid" of this process.
 std::string this_worker();
 double now_seconds();
+std::string utc_now();  // "2026-12-15T13:22:03Z"
 
 }  // namespace db
