@@ -4,6 +4,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 
@@ -14,7 +15,6 @@
 #include <fstream>
 #include <map>
 #include <memory>
-#include <regex>
 #include <set>
 #include <string>
 #include <vector>
@@ -84,6 +84,25 @@ void write_file(const fs::path& p, const std::string& text, bool executable = fa
   fs::rename(tmp, p);
 }
 
+// [D-]HH:MM:SS with minutes and seconds below 60.
+bool slurm_time(const std::string& t) {
+  std::size_t at = 0;
+  const auto digits = [&](std::size_t lo, std::size_t hi) {
+    std::size_t n = 0;
+    while (at < t.size() && std::isdigit(static_cast<unsigned char>(t[at]))) ++at, ++n;
+    return n >= lo && n <= hi;
+  };
+  if (const std::size_t dash = t.find('-'); dash != std::string::npos) {
+    if (!digits(1, 4) || at != dash) return false;
+    ++at;
+  }
+  if (!digits(1, 3) || at >= t.size() || t[at++] != ':') return false;
+  const std::size_t m = at;
+  if (!digits(2, 2) || t[m] > '5' || at >= t.size() || t[at++] != ':') return false;
+  const std::size_t sec = at;
+  return digits(2, 2) && t[sec] <= '5' && at == t.size();
+}
+
 void run_export(const ExportOptions& o) {
   if (o.out.empty()) throw std::invalid_argument("--out DIR is required: the folder for the manifest, the script and the shards");
   if (o.tasks < 0) throw std::invalid_argument("--tasks = " + std::to_string(o.tasks) + " must be >= 0 (0: one per job, at most 16)");
@@ -91,10 +110,10 @@ void run_export(const ExportOptions& o) {
   if (o.max_running < 0) throw std::invalid_argument("--max-running = " + std::to_string(o.max_running) + " must be >= 0 (0: no limit)");
   if (o.cpus_per_task < 1) throw std::invalid_argument("--cpus-per-task = " + std::to_string(o.cpus_per_task) + " must be at least 1");
   if (o.mem_per_cpu < 1) throw std::invalid_argument("--mem-per-cpu = " + std::to_string(o.mem_per_cpu) + " must be at least 1 (MB)");
-  if (!std::regex_match(o.time, std::regex(R"((\d+-)?\d{1,3}:[0-5]\d:[0-5]\d)")))
-    throw std::invalid_argument("--time = '" + o.time + "' must be HH:MM:SS or D-HH:MM:SS");
-  if (!o.partition.empty() && !std::regex_match(o.partition, std::regex(R"([A-Za-z0-9_.,-]+)")))
-    throw std::invalid_argument("--partition = '" + o.partition + "' may hold letters, digits and . _ , - only");
+  if (!slurm_time(o.time)) throw std::invalid_argument("--time = '" + o.time + "' must be HH:MM:SS or D-HH:MM:SS");
+  for (unsigned char c : o.partition)
+    if (!std::isalnum(c) && c != '_' && c != '.' && c != ',' && c != '-')
+      throw std::invalid_argument("--partition = '" + o.partition + "' may hold letters, digits and . _ , - only");
 
   db::Store store = db::Store::open(o.db, false);
   const auto info = store.study(o.study);

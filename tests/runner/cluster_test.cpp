@@ -3,6 +3,7 @@
 // The end-to-end run on a real SLURM is tests/slurm/slurm_test.sh.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,9 @@ TEST(Cluster, LongestJobsGoFirstEachToTheLightestShare) {
   // Equal costs: the identity decides, so the split does not depend on the store's row order.
   std::vector<db::NewJob> same{{"b", "", "", 1}, {"a", "", "", 1}, {"c", "", "", 1}};
   EXPECT_EQ(runner::lpt_shares(same, 2), (std::vector<int>{1, 0, 0}));
+  // Jobs without a cost spread by count instead of piling on the first share.
+  std::vector<db::NewJob> free{{"a", "", "", 0}, {"b", "", "", 0}, {"c", "", "", 0}, {"d", "", "", 0}};
+  EXPECT_EQ(runner::lpt_shares(free, 2), (std::vector<int>{0, 1, 0, 1}));
 }
 
 TEST(Cluster, ManifestRoundTripsAnyTextAndRefusesDamage) {
@@ -221,6 +225,36 @@ TEST(Cluster, AConflictAnywhereInAShardWritesNothingOfIt) {
   EXPECT_EQ(r.copied, 1);
   EXPECT_EQ(r.identical, 1);
   EXPECT_EQ(main.jobs("s", "done").size(), 2u);
+}
+
+// The export's refusals name the bad value, and a study with nothing pending writes nothing.
+TEST(Cluster, ExportRefusesBadInputAndWritesNothingWhenNothingIsPending) {
+  test_process::TempDir dir;
+  const std::string db = dir / "s.db", out = dir / "exp";
+  const std::string tiny = std::string(REGOLITH_SOURCE_DIR) + "/studies/tiny.toml";
+  ASSERT_EQ(test_process::run("study add " + tiny + " --db " + db).code, 0);
+  auto r = test_process::run("export slurm tiny --db " + db + " --out " + out + " --time 24:61:00", true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("--time = '24:61:00'"), std::string::npos) << r.out;
+  r = test_process::run("export slurm nosuch --db " + db + " --out " + out, true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("no study named 'nosuch'"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  r = test_process::run("export slurm tiny --db " + db + " --out " + out + " --tasks 9", true);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("6 tasks"), std::string::npos) << r.out;  // no more tasks than jobs
+  r = test_process::run("export slurm tiny --db " + db + " --out " + out, true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("already holds an export"), std::string::npos) << r.out;
+  // Every job cancelled: nothing pending, nothing written.
+  ASSERT_EQ(test_process::run("job cancel all --db " + db).code, 0);
+  r = test_process::run("export slurm tiny --db " + db + " --out " + (dir / "exp2"), true);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("nothing pending"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "exp2"));
+  r = test_process::run("worker --manifest " + out + "/manifest --task 6 --out " + out + "/shards", true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("--task 6 is outside the manifest's tasks 0-5"), std::string::npos) << r.out;
 }
 
 }  // namespace
