@@ -32,12 +32,17 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# Two distinct free ports, held together while they are chosen.
-read -r ctld_port d_port < <(python3 -c '
-import socket
-a, b = socket.socket(), socket.socket()
-a.bind(("127.0.0.1", 0)); b.bind(("127.0.0.1", 0))
-print(a.getsockname()[1], b.getsockname()[1])')
+# Two distinct ports nothing listens on (bash's /dev/tcp: a refused connection means free).
+free_ports() {
+  local found=() p
+  while [[ ${#found[@]} -lt 2 ]]; do
+    p=$((20000 + RANDOM % 40000))
+    [[ " ${found[*]:-} " == *" $p "* ]] && continue
+    (exec 3<>"/dev/tcp/127.0.0.1/$p") 2>/dev/null || found+=("$p")
+  done
+  echo "${found[@]}"
+}
+read -r ctld_port d_port < <(free_ports)
 
 # munge, with its own key and socket, as user munge when we are root.
 mkdir -p "$work/munge"
