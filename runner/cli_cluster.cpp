@@ -12,7 +12,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <set>
@@ -26,6 +25,7 @@
 #include "runner/cli.hpp"
 #include "runner/cluster.hpp"
 #include "runner/commands.hpp"
+#include "runner/files.hpp"
 #include "runner/study.hpp"
 
 namespace runner {
@@ -69,19 +69,6 @@ std::string sbatch_path(const std::string& dir, const std::string& pattern) {
     if (c == '%') o += '%';
   }
   return o + pattern + "\"";
-}
-
-void write_file(const fs::path& p, const std::string& text, bool executable = false) {
-  const fs::path tmp = p.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-    f << text;
-    f.flush();
-    if (!f) throw std::runtime_error("writing " + tmp.string() + " failed (disk full?)");
-  }
-  if (executable) fs::permissions(tmp, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec, fs::perm_options::add);
-  fs::rename(tmp, p);
 }
 
 // [D-]HH:MM:SS with minutes and seconds below 60.
@@ -200,17 +187,38 @@ void run_export(const ExportOptions& o) {
             "ended if that file system is a network one (SQLite's WAL mode needs one host). Apart from the\n"
             "record of this export, the study's own store is written only by the merge.\n";
 
-  write_file(dir / "submit.sbatch", script, true);
-  write_file(dir / "README.txt", readme);
+  write_file_atomic(dir / "submit.sbatch", script);
+  fs::permissions(dir / "submit.sbatch", fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec,
+                  fs::perm_options::add);
+  write_file_atomic(dir / "README.txt", readme);
   // Recorded before the manifest: its shards are only merged into a store that knows the export.
   store.record_export(m.export_id, m.study, dir.string(), tasks, static_cast<int>(pending.size()));
-  write_file(dir / "manifest", manifest_text(m));  // last: its presence means the export is whole
+  write_file_atomic(dir / "manifest", manifest_text(m));  // last: its presence means the export is whole
   std::printf("exported study '%s': %zu pending jobs in %d tasks (export %s)\n", m.study.c_str(), pending.size(), tasks,
               m.export_id.c_str());
   for (int t = 0; t < tasks; ++t) std::printf("  task %d: cost %.3g\n", t, load[static_cast<std::size_t>(t)]);
   std::printf("submit: sbatch %s\nthen:   see %s\n", shell_quote((dir / "submit.sbatch").string()).c_str(),
               shell_quote((dir / "README.txt").string()).c_str());
 }
+
+// An exclusive flock held for the worker's life (released by the kernel if it dies).
+class ShardLock {
+ public:
+  ShardLock(const std::string& path, int task) : fd_(::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644)) {
+    if (fd_ < 0) throw std::runtime_error("cannot open " + path + ": " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw std::runtime_error("task " + std::to_string(task) + " is already running (another worker holds " + path +
+                               "); not starting a second copy");
+    }
+  }
+  ~ShardLock() { ::close(fd_); }
+  ShardLock(const ShardLock&) = delete;
+  ShardLock& operator=(const ShardLock&) = delete;
+
+ private:
+  int fd_;
+};
 
 struct WorkerOptions {
   std::string manifest, out;
@@ -248,12 +256,7 @@ void run_worker(const WorkerOptions& o) {
   const std::string shard = (fs::path(o.out) / ("task-" + std::to_string(o.task) + ".db")).string();
   // One worker per shard: a second copy of the task (submitted while the first still runs, or
   // requeued while the old process lives on) would take the first one's jobs.
-  const std::string lock_path = shard + ".lock";
-  const int lock = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (lock < 0) throw std::runtime_error("cannot open " + lock_path + ": " + std::strerror(errno));
-  if (::flock(lock, LOCK_EX | LOCK_NB) != 0)
-    throw std::runtime_error("task " + std::to_string(o.task) + " is already running on " + shard +
-                             " (another worker holds " + lock_path + "); not starting a second copy");
+  const ShardLock lock(shard + ".lock", o.task);
   {
     db::Store store = db::Store::open(shard, true);
     const auto of = store.shard_of();
@@ -278,7 +281,6 @@ void run_worker(const WorkerOptions& o) {
   r.threads = threads;
   r.checkpoint_s = o.checkpoint_s;
   run_jobs(r);
-  ::close(lock);
 }
 
 struct MergeOptions {

@@ -1,8 +1,9 @@
 #include "runner/cluster.hpp"
 
+#include "runner/files.hpp"
+
 #include <algorithm>
 #include <cstdio>
-#include <fstream>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -168,11 +169,8 @@ Manifest parse_manifest(const std::string& text, const std::string& source) {
 }
 
 Manifest read_manifest(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error("cannot read the manifest " + path);
-  std::ostringstream s;
-  s << f.rdbuf();
-  return parse_manifest(s.str(), path);
+  const std::vector<std::uint8_t> bytes = read_file(path);
+  return parse_manifest(std::string(bytes.begin(), bytes.end()), path);
 }
 
 std::string shell_quote(const std::string& s) {
