@@ -151,7 +151,7 @@ struct EnergyTerms {
     const double vs = -vrx * ny + vry * nx;  // sliding speed along t = (-ny, nx)
     // normal_force() and tangential_force() of contact_law.hpp, spelt out without calls.
     const double fn_trial = kn * u + cn * vn;
-    const double fn = touching & (fn_trial > 0.0) ? fn_trial : 0.0;
+    const double fn = (touching & (fn_trial > 0.0)) ? fn_trial : 0.0;
     const double old = cspring[q];
     const double spring = old - ks * vs * dt_hist;
     const double trial = spring - cs * vs;
@@ -207,7 +207,7 @@ struct DdSums {
 }
 
 // One chunk of contacts [c0, c1): forces out, the chunk's sums back.
-[[gnu::always_inline]] inline void dd_chunk_body(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) {
+[[gnu::always_inline, maybe_unused]] inline void dd_chunk_body(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) {
   EnergyTerms et;
   for (std::size_t b = c0; b < c1; b += kBlock) {
     const std::size_t n = std::min(kBlock, c1 - b);
@@ -243,7 +243,7 @@ bool cpu_has(KernelIsa isa) {
   return isa == KernelIsa::scalar || isa == KernelIsa::automatic;
 }
 
-DdChunkFn dd_chunk_for(KernelIsa isa) {
+DdChunkFn dd_chunk_for([[maybe_unused]] KernelIsa isa) {
 #ifdef REGOLITH_KERNEL_CLONES
   if (isa == KernelIsa::automatic) isa = cpu_has(KernelIsa::avx512) ? KernelIsa::avx512 : KernelIsa::scalar;
   if (isa == KernelIsa::avx512) return dd_chunk_v4;
