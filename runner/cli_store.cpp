@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 
+#include "db/query.hpp"
 #include "db/store.hpp"
 #include "runner/cli.hpp"
 #include "runner/commands.hpp"
@@ -42,6 +43,7 @@ void add_study_commands(CLI::App& app) {
 
   struct Add {
     std::string file, db = "regolith.db", format = "table";
+    std::size_t max_jobs = kDefaultMaxJobs;
   };
   auto a = std::make_shared<Add>();
   CLI::App* add = study->add_subcommand(
@@ -52,8 +54,11 @@ void add_study_commands(CLI::App& app) {
   add->add_option("file", a->file, "the study file (TOML)")->required();
   add->add_option("--db", a->db, kDbHelp)->capture_default_str();
   add->add_option("--format", a->format, "table or json")->check(CLI::IsMember({"table", "json"}))->capture_default_str();
+  add->add_option("--max-jobs", a->max_jobs, "refuse a sweep that expands to more jobs than this")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   add->callback([a] {
-    const Study s = load_study(a->file);
+    const Study s = load_study(a->file, a->max_jobs);
     const db::AddReport r = add_study_to(s, a->db);
     if (a->format == "json") {
       Json j;
@@ -219,56 +224,6 @@ void add_job_commands(CLI::App& app) {
   }
 }
 
-// The query's guard: only reading is authorised.
-struct Guard {
-  std::string refused;
-};
-
-int authorise(void* user, int action, const char* a1, const char* a2, const char*, const char*) {
-  auto* g = static_cast<Guard*>(user);
-  switch (action) {
-    case SQLITE_SELECT:
-    case SQLITE_READ:
-    case SQLITE_FUNCTION:
-    case SQLITE_RECURSIVE: return SQLITE_OK;
-    case SQLITE_PRAGMA: {
-      const std::string name = a1 ? a1 : "";
-      static const char* readers[] = {"table_info", "table_xinfo", "index_list", "index_info", "index_xinfo", "foreign_key_list"};
-      for (const char* r : readers)
-        if (name == r) return SQLITE_OK;
-      if ((name == "user_version" || name == "schema_version" || name == "page_count" || name == "page_size") && !a2) return SQLITE_OK;
-      g->refused = "PRAGMA " + name + (a2 ? std::string(" = ") + a2 : "");
-      return SQLITE_DENY;
-    }
-    default: break;
-  }
-  const char* what = "a writing statement";
-  switch (action) {
-    case SQLITE_INSERT: what = "INSERT"; break;
-    case SQLITE_UPDATE: what = "UPDATE"; break;
-    case SQLITE_DELETE: what = "DELETE"; break;
-    case SQLITE_ATTACH: what = "ATTACH"; break;
-    case SQLITE_DETACH: what = "DETACH"; break;
-    case SQLITE_TRANSACTION: what = "a transaction"; break;
-    case SQLITE_CREATE_TABLE:
-    case SQLITE_CREATE_INDEX:
-    case SQLITE_CREATE_VIEW:
-    case SQLITE_CREATE_TRIGGER:
-    case SQLITE_CREATE_TEMP_TABLE:
-    case SQLITE_CREATE_TEMP_VIEW:
-    case SQLITE_CREATE_TEMP_INDEX:
-    case SQLITE_CREATE_TEMP_TRIGGER: what = "CREATE"; break;
-    case SQLITE_DROP_TABLE:
-    case SQLITE_DROP_INDEX:
-    case SQLITE_DROP_VIEW:
-    case SQLITE_DROP_TRIGGER: what = "DROP"; break;
-    case SQLITE_ALTER_TABLE: what = "ALTER"; break;
-    default: break;
-  }
-  if (g->refused.empty()) g->refused = what;
-  return SQLITE_DENY;
-}
-
 std::string cell(db::Statement& q, int i, bool exact) {
   switch (q.type(i)) {
     case SQLITE_NULL: return "";
@@ -320,31 +275,8 @@ void add_query_command(CLI::App& app) {
     // last, so its connection, not the read-only one, tidies the WAL files away.
     db::Store keeper = db::Store::open(o->db, false, true);
     db::Connection c(o->db, db::Connection::Mode::read_only);
-    Guard guard;
-    sqlite3_set_authorizer(c.handle(), authorise, &guard);
-    // A runaway query (a recursive CTE without an end) is stopped; while it runs, its
-    // snapshot would keep the runners' WAL from being checkpointed.
-    struct Clock {
-      std::chrono::steady_clock::time_point until;
-    } clock{std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                   std::chrono::duration<double>(o->timeout_s))};
-    sqlite3_progress_handler(
-        c.handle(), 100000, [](void* p) { return std::chrono::steady_clock::now() > static_cast<Clock*>(p)->until ? 1 : 0; }, &clock);
-    // Every statement is prepared (and so authorised) before any runs.
-    std::vector<std::string> statements;
-    for (const char* rest = o->sql.c_str(); rest && *rest;) {
-      const char* tail = nullptr;
-      sqlite3_stmt* raw = nullptr;
-      const int rc = sqlite3_prepare_v2(c.handle(), rest, -1, &raw, &tail);
-      const bool read_only = rc == SQLITE_OK && (!raw || sqlite3_stmt_readonly(raw));
-      sqlite3_finalize(raw);
-      if (rc != SQLITE_OK && guard.refused.empty()) throw std::invalid_argument(std::string("query: ") + sqlite3_errmsg(c.handle()));
-      if (rc != SQLITE_OK || !read_only)
-        throw std::invalid_argument("query is read-only: " + (guard.refused.empty() ? std::string("a writing statement") : guard.refused) +
-                                    " refused (the store changes only through the study, run and job commands)");
-      if (raw) statements.emplace_back(rest, static_cast<std::size_t>(tail - rest));
-      rest = tail;
-    }
+    db::ReadOnlyGuard guard(c, o->timeout_s);
+    const std::vector<std::string> statements = guard.statements(o->sql);
     Json json;
     if (o->format == "json") json.begin_array();
     for (const std::string& sql : statements) {
