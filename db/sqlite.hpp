@@ -16,8 +16,21 @@
 namespace db {
 
 struct Error : std::runtime_error {
-  using std::runtime_error::runtime_error;
+  explicit Error(const std::string& what, int code = SQLITE_ERROR) : std::runtime_error(what), code(code) {}
+  int code;  // SQLite's primary result code
+  // The store cannot take writes (a full disk or size limit, a read-only file or directory,
+  // an I/O error, a lock held past the busy timeout): every job would fail the same way, so
+  // the work should stop rather than try the next job.
+  bool store_unwritable() const;
 };
+
+// How long a connection waits for another process's write lock before SQLITE_BUSY; set once
+// at start-up (`regolith --busy-s`), read by every connection opened after.
+void set_busy_timeout(double seconds);
+double busy_timeout();
+
+// SQLite's message with what the result code means for a regolith store and what to do.
+std::string explain(sqlite3* db, int code, const std::string& path);
 
 class Statement;
 
@@ -33,6 +46,9 @@ class Connection {
   Statement prepare(std::string_view sql);
   std::int64_t last_insert_id() const { return sqlite3_last_insert_rowid(db_); }
   int changes() const { return sqlite3_changes(db_); }
+  // Stop growing the file past this many bytes (PRAGMA max_page_count): writes past it
+  // fail with SQLITE_FULL, as on a full disk.
+  void limit_size(std::int64_t bytes);
   sqlite3* handle() { return db_; }
   const std::string& path() const { return path_; }
 

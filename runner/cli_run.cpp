@@ -59,6 +59,10 @@ struct Shared {
   int threads_in_use = 0, claimed = 0, done = 0, failed = 0, stopped = 0;
   double store_seconds = 0, job_seconds = 0;
   std::vector<std::string> messages;  // failures, to print above the live lines
+  // Set when the store cannot take writes (full, read-only, locked past the busy timeout):
+  // every slot stops as on a signal, and the runner exits with this reason.
+  std::atomic<bool> halt{false};
+  std::string halt_reason;
   // Beds being built in this process, so two jobs of one setting build it once.
   std::map<std::string, std::shared_future<std::shared_ptr<const dem::scenes::Bed>>> beds;
   std::map<std::string, int> reserved;  // beds a slot (the value) has claimed a job for and not started yet
@@ -139,10 +143,12 @@ db::ResultRow result_row(const dem::scenes::WheelResult& r, const WheelSetup& se
 
 class Slot {
  public:
-  Slot(Shared& sh, int index) : sh_(sh), index_(index), store_(db::Store::open(sh.opt->db, false)) {}
+  Slot(Shared& sh, int index) : sh_(sh), index_(index), store_(db::Store::open(sh.opt->db, false)) {
+    if (sh.opt->max_store_mb > 0) store_.connection().limit_size(static_cast<std::int64_t>(sh.opt->max_store_mb * 1e6));
+  }
 
   void loop() {
-    while (!g_stop) {
+    while (!stopping()) {
       {
         std::lock_guard lock(sh_.m);
         if (sh_.opt->max_jobs > 0 && sh_.claimed >= sh_.opt->max_jobs) break;
@@ -159,6 +165,7 @@ class Slot {
           for (const auto& k : store_.counts(sh_.opt->study)) pending += k.status == "pending" ? k.jobs : 0;
       } catch (const db::Error& e) {
         note(std::string("could not claim a job: ") + e.what());
+        if (e.store_unwritable()) halt(e);
       }
       int threads = 1;
       {
@@ -289,7 +296,7 @@ class Slot {
       if (!bed) {
         const auto t0 = clock_type::now();
         auto b = std::make_shared<dem::scenes::Bed>(dem::scenes::generate_bed(spec, &ex, [&](const char* phase, double x) {
-          if (g_stop) throw Stopped{};
+          if (stopping()) throw Stopped{};
           show(std::string("bed ") + phase, x, 0);
         }));
         if (!b->stats.settled)
@@ -329,10 +336,10 @@ class Slot {
           try {
             test = std::make_unique<dem::scenes::WheelTest>(setup.test, setup.bed, cp->state, &ex);
             before = cp->seconds;
-            store_.note_resume(c.id);
           } catch (const std::runtime_error& e) {
             note("job " + std::to_string(c.id) + ": its checkpoint is unreadable (" + e.what() + "); starting afresh");
           }
+          if (test) store_.note_resume(c.id);
         }
       }
       if (!test) {
@@ -349,7 +356,7 @@ class Slot {
         const auto now = clock_type::now();
         const double rate = elements * static_cast<double>(steps) / std::chrono::duration<double>(now - run_start).count();
         show(dem::scenes::to_string(test->phase()), test->progress(), rate);
-        if (g_stop) {
+        if (stopping()) {
           Timer t(store_seconds_);
           store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress(),
                                  before + std::chrono::duration<double>(clock_type::now() - t0).count());
@@ -403,6 +410,7 @@ class Slot {
     } catch (const db::Error& e) {
       // The store, not the job, failed: no attempt is charged and the checkpoint stays.
       note("job " + std::to_string(c.id) + ": the store failed (" + e.what() + "); the job goes back to the queue");
+      if (e.store_unwritable()) halt(e);
       try {
         store_.release(c.id, c.token);
       } catch (const db::Error&) {
@@ -422,14 +430,15 @@ class Slot {
     }
   }
 
-  // A finished job's results are worth a few tries against a busy store.
+  // A finished job's results are worth a few tries against a busy store; a full or
+  // read-only one will not change by waiting.
   bool finish_with_retries(const db::Claim& c, const db::ResultRow& row, const std::vector<db::SeriesRow>& series,
                            const std::vector<db::SnapshotRow>& snaps) {
     for (int attempt = 1;; ++attempt) {
       try {
         return store_.finish(c.id, c.token, row, series, snaps);
       } catch (const db::Error& e) {
-        if (attempt == 5) throw;
+        if (attempt == 5 || e.code != SQLITE_BUSY) throw;
         note("job " + std::to_string(c.id) + ": storing its results failed (" + e.what() + "); trying again");
         std::this_thread::sleep_for(std::chrono::seconds(attempt));
       }
@@ -439,6 +448,14 @@ class Slot {
   void note(const std::string& m) {
     std::lock_guard lock(sh_.m);
     sh_.messages.push_back(m);
+  }
+
+  bool stopping() const { return g_stop || sh_.halt; }
+
+  void halt(const db::Error& e) {
+    std::lock_guard lock(sh_.m);
+    if (!sh_.halt) sh_.halt_reason = e.what();
+    sh_.halt = true;
   }
 
   Shared& sh_;
@@ -548,6 +565,11 @@ void run_jobs(const RunOptions& o) {
   while (active > 0) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     const auto now = clock_type::now();
+    if (sh.halt && !told_stop) {
+      told_stop = true;
+      std::lock_guard lock(sh.m);
+      sh.messages.push_back("stopping: the store cannot be written; running jobs go back to the queue with their last checkpoints");
+    }
     if (g_stop && !told_stop) {
       told_stop = true;
       std::lock_guard lock(sh.m);
@@ -579,8 +601,17 @@ void run_jobs(const RunOptions& o) {
   const double overhead = sh.job_seconds > 0 ? 100 * sh.store_seconds / sh.job_seconds : 0;
   std::fprintf(stderr, "regolith run: %d done, %d failed attempts, %d stopped and queued again; store time %.2f s of %.1f s job time (%.2f %%)\n",
                sh.done, sh.failed, sh.stopped, sh.store_seconds, sh.job_seconds, overhead);
-  if (g_stop) g_exit_code = 130;
-  else if (sh.failed > 0) g_exit_code = 1;
+  if (sh.halt) {
+    std::fprintf(stderr,
+                 "regolith run: stopped because the store cannot be written: %s\n"
+                 "regolith run: what was stored before is intact; run again once it can be written, and the jobs resume from their checkpoints\n",
+                 sh.halt_reason.c_str());
+    g_exit_code = 1;
+  } else if (g_stop) {
+    g_exit_code = 130;
+  } else if (sh.failed > 0) {
+    g_exit_code = 1;
+  }
 }
 
 void add_run_command(CLI::App& app) {
@@ -601,6 +632,10 @@ void add_run_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--max-attempts", o->max_attempts, "a job that fails this many times is marked failed")->capture_default_str();
   cmd->add_option("--log-s", o->log_s, "seconds between progress lines when stderr is not a terminal")->capture_default_str();
+  cmd->add_option("--max-store-mb", o->max_store_mb,
+                  "stop before the store grows past this many MB, as on a full disk (a quota on a shared disk; 0 = no limit)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->callback([o] { run_jobs(*o); });
 }
 

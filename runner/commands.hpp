@@ -17,9 +17,10 @@ struct RunOptions {
   std::string db = "regolith.db", study;
   int threads = 0, max_jobs = 0, max_attempts = 3;
   double checkpoint_s = 60, stale_s = 120, log_s = 30;
+  double max_store_mb = 0;  // 0: no limit
 };
 // Works through the pending jobs; sets g_exit_code to 130 when a signal stopped it, 1 when
-// an attempt failed.
+// an attempt failed or the store could not be written.
 void run_jobs(const RunOptions& o);
 
 struct FitCommand {

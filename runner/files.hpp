@@ -2,6 +2,8 @@
 #pragma once
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <span>
@@ -19,10 +21,14 @@ inline void write_file_atomic(const std::filesystem::path& path, std::span<const
   static std::atomic<unsigned> serial{0};
   const std::filesystem::path tmp =
       path.string() + ".partial." + std::to_string(::getpid()) + "." + std::to_string(serial.fetch_add(1));
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
+  std::ofstream f(tmp, std::ios::binary);
+  f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  f.close();  // a full disk may show only when the last bytes are flushed
+  if (!f) {
+    const int why = errno;
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);  // nothing half-written is left beside the file
+    throw std::runtime_error("cannot write " + path.string() + (why ? std::string(": ") + std::strerror(why) : std::string()));
   }
   std::filesystem::rename(tmp, path);
 }

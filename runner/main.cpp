@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <exception>
 
+#include "db/sqlite.hpp"
 #include "runner/cli.hpp"
 
 namespace runner {
@@ -27,6 +28,12 @@ int main(int argc, char** argv) {
       "Every command has its own --help.");
   app.require_subcommand(1);
   app.set_version_flag("--version", "regolith 0.1.0");
+  app.fallthrough();  // --busy-s may come before or after the command
+  app.add_option_function<double>(
+         "--busy-s", [](double s) { db::set_busy_timeout(s); },
+         "seconds a command waits for another process's write lock on the store before it gives up (default 30)")
+      ->check(CLI::Range(0.0, 86400.0))
+      ->trigger_on_parse();
   runner::add_validate_command(app);
   runner::add_bench_command(app);
   runner::add_bed_command(app);
