@@ -107,7 +107,7 @@ const char* unit_of(Quantity q) {
 
 std::vector<std::string> group_keys(db::Store& store, const std::string& study) {
   std::vector<std::string> keys;
-  for (const std::string& k : parse_study(store.study(study)->spec, study).swept)
+  for (const std::string& k : parse_study(store.study(study)->spec, study, kNoJobLimit).swept)
     if (k != "slip" && k != "seed") keys.push_back(k);
   return keys;
 }

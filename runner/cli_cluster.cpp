@@ -236,7 +236,7 @@ void run_worker(const WorkerOptions& o) {
   // The study file, expanded by this engine, must give every job of the share the same
   // identity and parameters: otherwise the results would not be the ones the store expects.
   std::map<std::string, std::string> expected;
-  for (const StudyJob& j : parse_study(m.spec, o.manifest + " (its study file)").jobs) expected[j.identity] = j.params;
+  for (const StudyJob& j : parse_study(m.spec, o.manifest + " (its study file)", kNoJobLimit).jobs) expected[j.identity] = j.params;
   std::vector<db::NewJob> share;
   for (const Manifest::Job& j : m.jobs) {
     if (j.task != o.task) continue;

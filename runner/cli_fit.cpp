@@ -44,7 +44,7 @@ void run_fit(const FitCommand& o) {
   } else {
     // The study's own sweep keys, less slip and seed.
     const auto info = store.study(o.study);
-    for (const std::string& k : parse_study(info->spec, o.study).swept)
+    for (const std::string& k : parse_study(info->spec, o.study, kNoJobLimit).swept)
       if (k != "slip" && k != "seed") by.push_back(k);
   }
   std::vector<Quantity> qs;

@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -21,7 +22,6 @@ namespace runner {
 namespace {
 
 using Kind = ParamDef::Kind;
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 template <class Ref>
 ParamDef number(const char* section, const char* key, const char* unit, double lo, bool lo_open, double hi, bool hi_open,
@@ -572,7 +572,10 @@ std::map<std::string, std::string> param_texts(const WheelInputs& in) {
   return out;
 }
 
-Study parse_study(const std::string& text, const std::string& source) {
+Study parse_study(const std::string& text, const std::string& source, std::size_t max_jobs) {
+  if (text.size() > kMaxStudyBytes)
+    throw StudyError(source + ": " + std::to_string(text.size()) + " bytes; a study file may hold at most " +
+                     std::to_string(kMaxStudyBytes) + " bytes");
   Parser p(source);
   toml::table root;
   try {
@@ -711,11 +714,16 @@ Study parse_study(const std::string& text, const std::string& source) {
 
   for (const Axis& a : axes)
     for (const ParamDef* d : a.keys) st.swept.push_back(d->key);
-  std::size_t total = 1;
-  for (const Axis& a : axes) {
-    total *= a.size();
-    if (total > 100000) throw StudyError(source + ": the sweep expands to more than 100000 jobs");
+  // Counted in floating point: the product of a hostile file's axes overflows any integer.
+  double count = 1;
+  for (const Axis& a : axes) count *= static_cast<double>(a.size());
+  if (count > static_cast<double>(max_jobs)) {
+    char n[32];
+    std::snprintf(n, sizeof n, count < 1e18 ? "%.0f" : "%.3g", count);
+    throw StudyError(source + ": the sweep expands to " + n + " jobs, more than the limit of " + std::to_string(max_jobs) +
+                     " (study add --max-jobs N raises it)");
   }
+  const auto total = static_cast<std::size_t>(count);
   std::set<std::string> identities;
   for (std::size_t n = 0; n < total; ++n) {
     WheelInputs in = base;
@@ -751,12 +759,18 @@ Study parse_study(const std::string& text, const std::string& source) {
   return st;
 }
 
-Study load_study(const std::string& path) {
+Study load_study(const std::string& path, std::size_t max_jobs) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw StudyError(path + ": is a directory, not a study file");
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec && size > kMaxStudyBytes)
+    throw StudyError(path + ": " + std::to_string(size) + " bytes; a study file may hold at most " + std::to_string(kMaxStudyBytes) +
+                     " bytes (a study of 100000 jobs takes a few kilobytes)");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw StudyError(path + ": cannot read the study file");
   std::stringstream ss;
   ss << f.rdbuf();
-  return parse_study(ss.str(), path);
+  return parse_study(ss.str(), path, max_jobs);
 }
 
 }  // namespace runner

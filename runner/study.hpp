@@ -4,6 +4,7 @@
 // keys and shortest round-trip numbers) plus the engine's physics version.
 #pragma once
 
+#include <cstddef>
 #include <functional>
 #include <map>
 #include <stdexcept>
@@ -60,9 +61,17 @@ struct Study {
   std::vector<StudyJob> jobs;
 };
 
+// A sweep that expands to more jobs than this is refused (`study add --max-jobs` raises it):
+// a slip of the keyboard in a sweep list should not queue ten million jobs.
+inline constexpr std::size_t kDefaultMaxJobs = 100000;
+// Re-reading a study already stored: it was accepted once, under whatever limit was set then.
+inline constexpr std::size_t kNoJobLimit = static_cast<std::size_t>(-1);
+// A study file is a few kilobytes; a larger file than this is refused unread.
+inline constexpr std::size_t kMaxStudyBytes = std::size_t{8} << 20;
+
 // Parses, validates and expands; throws StudyError. source names the text in messages.
-Study parse_study(const std::string& text, const std::string& source);
-Study load_study(const std::string& path);
+Study parse_study(const std::string& text, const std::string& source, std::size_t max_jobs = kDefaultMaxJobs);
+Study load_study(const std::string& path, std::size_t max_jobs = kDefaultMaxJobs);
 
 // The canonical JSON of a job and its identity.
 std::string canonical_params(const WheelInputs& resolved);

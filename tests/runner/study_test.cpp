@@ -1,6 +1,7 @@
 // Study files: expansion of sweeps, job identity, and the messages for bad files.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -28,6 +29,33 @@ std::string error_of(const std::string& text) {
     return e.what();
   }
   return "";
+}
+
+TEST(Study, SweepAboveTheJobLimitIsRefusedWithItsCount) {
+  const std::string sweep = kBase + "[sweep]\nslip = [0.1, 0.2, 0.3]\ngravity = [9.81, 1.63, 3.71]\n";
+  EXPECT_EQ(parse_study(sweep, "s.toml", 9).jobs.size(), 9u);
+  try {
+    parse_study(sweep, "s.toml", 8);
+    ADD_FAILURE() << "a sweep of 9 jobs passed a limit of 8";
+  } catch (const StudyError& e) {
+    EXPECT_NE(std::string(e.what()).find("expands to 9 jobs, more than the limit of 8"), std::string::npos) << e.what();
+  }
+  // Counted without overflow: 10 axes of 100 values is 1e20 jobs.
+  std::string huge = kBase + "[sweep]\n";
+  const std::pair<const char*, double> axes[] = {{"slip", 0.005}, {"gravity", 0.05}, {"friction", 0.01}, {"damping", 0.005},
+                                                 {"density", 2000},  {"charge_scale", 0.01}, {"seed", 1}, {"kn", 1e7},
+                                                 {"ks", 1e7},        {"wall_friction", 0.01}};
+  for (const auto& [key, step] : axes) {
+    huge += std::string(key) + " = [";
+    for (int v = 1; v <= 100; ++v) {
+      char b[32];
+      std::snprintf(b, sizeof b, step == 1 ? "%.0f" : "%.6g", std::string(key) == "density" ? step + v : step * v);
+      huge += (v > 1 ? ", " : "") + std::string(b);
+    }
+    huge += "]\n";
+  }
+  EXPECT_NE(error_of(huge).find("expands to 1e+20 jobs"), std::string::npos) << error_of(huge);
+  EXPECT_NE(error_of(std::string(kMaxStudyBytes + 1, '#')).find("may hold at most"), std::string::npos);
 }
 
 TEST(Study, SweepIsTheProductWithZippedGroupsAndReplicates) {
