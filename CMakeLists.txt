@@ -15,6 +15,7 @@ option(REGOLITH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanit
 option(REGOLITH_NATIVE "Tune for this CPU (-march=native); results may then differ in the last bits from a portable build" OFF)
 option(REGOLITH_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(REGOLITH_BUILD_BENCH "Build the Google Benchmark binary under bench/" ON)
+option(REGOLITH_FUZZ "Build the libFuzzer targets of tests/faults/fuzz (clang only; tests and bench off)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Werror)
 # -fno-math-errno lets sqrt vectorise; -ffp-contract=off keeps the scalar and vector
@@ -26,6 +27,16 @@ if(REGOLITH_NATIVE)
 endif()
 if(REGOLITH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(REGOLITH_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "REGOLITH_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  set(REGOLITH_BUILD_TESTS OFF)
+  set(REGOLITH_BUILD_BENCH OFF)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -44,6 +55,10 @@ add_subdirectory(db)
 add_subdirectory(fitting)
 add_subdirectory(reports)
 add_subdirectory(runner)
+
+if(REGOLITH_FUZZ)
+  add_subdirectory(tests/faults/fuzz)
+endif()
 
 if(REGOLITH_BUILD_TESTS)
   enable_testing()

@@ -52,3 +52,25 @@ add_dependencies(runner_tests regolith)
 # cancel and resubmit a task, merge, and compare with a local run bit for bit.
 add_test(NAME slurm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh $<TARGET_FILE:regolith> ${PROJECT_SOURCE_DIR})
 set_tests_properties(slurm PROPERTIES LABELS slurm TIMEOUT 900 ENVIRONMENT "${regolith_test_env}")
+
+# Fuzz inputs kept under tests/faults/corpus (seeds, and every input a fuzzer crashed on),
+# replayed through the fuzz targets without libFuzzer; the study files under studies/ too.
+foreach(target study query)
+  add_executable(fuzz_${target}_replay faults/fuzz/fuzz_${target}.cpp faults/fuzz/replay_main.cpp)
+endforeach()
+target_link_libraries(fuzz_study_replay PRIVATE regolith_study)
+target_link_libraries(fuzz_query_replay PRIVATE regolith_db)
+add_test(NAME fuzz_study_replay COMMAND fuzz_study_replay ${CMAKE_CURRENT_SOURCE_DIR}/faults/corpus/study ${PROJECT_SOURCE_DIR}/studies)
+add_test(NAME fuzz_query_replay COMMAND fuzz_query_replay ${CMAKE_CURRENT_SOURCE_DIR}/faults/corpus/query)
+set_tests_properties(fuzz_study_replay fuzz_query_replay PROPERTIES LABELS faults TIMEOUT 300 ENVIRONMENT "${regolith_test_env}")
+
+# The fault campaign's CI version (tests/faults/campaign.sh --quick; without --quick it is the
+# full campaign of the README's reliability section): kill -9 at random moments and on store
+# writes, a stalled runner, full disks, locks and read-only files, hostile input, older and
+# newer stores; then the two fuzz targets for a few seconds each (built by scripts/test, or by
+# the campaign when missing).
+add_test(NAME faults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults/campaign.sh --quick --regolith $<TARGET_FILE:regolith>
+  kill stall full locked hostile skew)
+add_test(NAME fuzz COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults/campaign.sh --quick --regolith $<TARGET_FILE:regolith>
+  --fuzzers ${PROJECT_SOURCE_DIR}/build-fuzz fuzz)
+set_tests_properties(faults fuzz PROPERTIES LABELS faults TIMEOUT 900 ENVIRONMENT "${regolith_test_env}")

@@ -75,18 +75,6 @@ bool wait_for(const std::string& db, const std::string& sql, int at_least, doubl
   return false;
 }
 
-bool write_lock_free(const std::string& db) {
-  db::Connection c(db, db::Connection::Mode::read_write);
-  sqlite3_busy_timeout(c.handle(), 0);
-  try {
-    c.exec("BEGIN IMMEDIATE");
-  } catch (const db::Error&) {
-    return false;
-  }
-  c.exec("ROLLBACK");
-  return true;
-}
-
 TEST(Store, QueueRunStopKillResumeToTheSameBits) {
   TempDir dir;
   const std::string ref = dir / "ref.db", db = dir / "resumed.db";
@@ -211,13 +199,15 @@ TEST(Store, QueryIsReadOnly) {
   for (const std::string sql :
        {"INSERT INTO studies(name, spec, created) VALUES ('x', '', '')", "UPDATE jobs SET status = 'done'", "DELETE FROM jobs",
         "ATTACH DATABASE 'other.db' AS o", "PRAGMA user_version = 7", "PRAGMA journal_mode = DELETE", "DROP TABLE jobs",
-        "SELECT 1; DELETE FROM jobs", "CREATE TABLE t(x)"}) {
+        "SELECT 1; DELETE FROM jobs", "CREATE TABLE t(x)", "VACUUM INTO 'copy.db'", "REINDEX", "ANALYZE", "SAVEPOINT a"}) {
     const auto r = run("query \"" + sql + "\" --db " + db, true);
     EXPECT_NE(r.code, 0) << sql;
     EXPECT_NE(r.out.find("read-only"), std::string::npos) << sql << ": " << r.out;
     EXPECT_EQ(store_bytes(db), before) << sql;
   }
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs")), 6);
+  EXPECT_EQ(query(db, "PRAGMA integrity_check"), "integrity_check\nok\n");
+  EXPECT_FALSE(fs::exists(dir / "copy.db"));
   const auto json = run("query \"SELECT label FROM study_jobs ORDER BY label LIMIT 1\" --format json --db " + db);
   EXPECT_EQ(json.out, "[{\"label\":\"gravity=1.63 charge_scale=1 slip=0.1\"}]\n");
   const auto schema = run("query --schema");
@@ -275,35 +265,8 @@ namespace {
 
 // A runner that stops heartbeating (frozen with SIGSTOP) loses its job to another runner
 // after --stale-s; when it wakes, it finds the job gone and writes nothing.
-TEST(Store, AFrozenRunnersJobIsTakenOverAfterItsHeartbeatGoesStale) {
-  TempDir dir;
-  const std::string db = dir / "frozen.db", file = dir / "one.toml";
-  // The Moon at one slip: one job.
-  std::string text = bytes_of(kTiny);
-  text = text.substr(0, text.find("[sweep]")) + "[environment]\ngravity = 1.63\n[sweep]\nslip = [0.4]\n";
-  std::ofstream(file) << text;
-  ASSERT_EQ(run("study add " + file + " --db " + db).code, 0);
-  const pid_t frozen = test_process::start("run --threads 1 --checkpoint-s 0.3 --db " + db);
-  ASSERT_TRUE(wait_for(db, "SELECT count(*) FROM checkpoints", 1, 60));
-  // Frozen outside a transaction: a runner frozen holding the write lock would hold up
-  // every other (that is what the busy timeout is for, not this test).
-  for (int k = 0;; ++k) {
-    kill(frozen, SIGSTOP);
-    if (write_lock_free(db) || k == 20) break;
-    kill(frozen, SIGCONT);
-    std::this_thread::sleep_for(std::chrono::milliseconds(30));
-  }
-  // Heartbeats come every 5 s; the shortest stale limit allowed is 15 s.
-  std::this_thread::sleep_for(std::chrono::seconds(16));
-  EXPECT_NE(run("run --stale-s 2 --db " + db).code, 0);
-  const auto r = run("run --threads 1 --stale-s 15 --db " + db, true);
-  EXPECT_EQ(r.code, 0) << r.out;
-  kill(frozen, SIGCONT);
-  EXPECT_EQ(test_process::wait(frozen), 0);
-  EXPECT_EQ(number(query(db, "SELECT count(*) FROM results")), 1);
-  EXPECT_EQ(number(query(db, "SELECT attempts FROM jobs")), 2);
-  EXPECT_EQ(number(query(db, "SELECT resumes FROM jobs")), 1);
-}
+// A frozen runner's job taken over after its heartbeat goes stale: tests/faults/campaign.sh
+// stall (the test `faults`).
 
 }  // namespace
 
