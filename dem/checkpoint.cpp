@@ -128,10 +128,12 @@ World World::load(std::span<const std::uint8_t> bytes) {
   r.need(8);
   if (std::memcmp(bytes.data(), kMagic, 8) != 0) ByteReader::fail("not a regolith world checkpoint (bad magic)");
   r.at = 8;
+  // Not damage, an older (or newer) writer: said as such.
   if (const auto f = r.pod<std::uint32_t>(); f != kFormat)
-    ByteReader::fail("format " + std::to_string(f) + ", this build reads " + std::to_string(kFormat));
+    throw std::runtime_error("checkpoint of format " + std::to_string(f) + ", this build reads format " + std::to_string(kFormat));
   if (const auto v = r.pod<int>(); v != kPhysicsVersion)
-    ByteReader::fail("written by physics version " + std::to_string(v) + ", this engine is " + std::to_string(kPhysicsVersion));
+    throw std::runtime_error("checkpoint written by physics version " + std::to_string(v) + ", this engine is " +
+                             std::to_string(kPhysicsVersion));
   World w;
   w.def_ = get_def(r);
   const auto nm = r.pod<std::uint64_t>();

@@ -513,8 +513,11 @@ void run_jobs(const RunOptions& o) {
         Slot slot(sh, s);
         slot.loop();
       } catch (const std::exception& e) {
+        // A slot that cannot even open the store: the runner stops and says why.
         std::lock_guard lock(sh.m);
         sh.messages.push_back(std::string("job slot stopped: ") + e.what());
+        if (!sh.halt) sh.halt_reason = e.what();
+        sh.halt = true;
       }
       --active;
     });
