@@ -1,12 +1,17 @@
 // `regolith bench`: element-steps per second on settled dense beds, 1 and more threads.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "dem/scenes/packing.hpp"
 #include "runner/cli.hpp"
+#include "runner/files.hpp"
 #include "runner/json.hpp"
 #include "runner/tbb_executor.hpp"
 
@@ -14,6 +19,11 @@ namespace runner {
 namespace {
 
 struct BenchOptions {
+  std::string bed;         // a bed given as CSV instead of the built ones
+  std::string export_bed;  // write the built bed as CSV
+  long long steps = 0;     // 0: element_steps / elements
+  dem::MaterialDef material;
+  double kt_ratio = 1.0, gravity = 9.81, dt = 0;
   std::vector<int> elements{10000, 100000};
   std::vector<int> threads{1, 2};
   std::string shape = "both";
@@ -37,9 +47,58 @@ struct BenchRow {
   std::string state_hash;
   double setup_seconds = 0;
   std::string isa;
+  double dt = 0, critical_dt = 0;
 };
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+// A bed as CSV: one disk per line, "x,y,radius" or "x,y,radius,body" in metres (disks sharing a
+// body id are one clump); a first line that is not numbers is a header, '#' starts a comment.
+std::vector<dem::scenes::GivenDisk> read_bed_csv(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) throw std::invalid_argument("--bed " + path + ": cannot read the file");
+  std::vector<dem::scenes::GivenDisk> disks;
+  std::string line;
+  for (int n = 1; std::getline(f, line); ++n) {
+    if (const auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::vector<double> v;
+    std::stringstream ss(line);
+    std::string field;
+    bool numbers = true;
+    while (std::getline(ss, field, ',')) {
+      char* end = nullptr;
+      const double x = std::strtod(field.c_str(), &end);
+      if (end == field.c_str() || field.find_first_not_of(" \t\r", static_cast<std::size_t>(end - field.c_str())) != std::string::npos) {
+        numbers = false;
+        break;
+      }
+      v.push_back(x);
+    }
+    if (!numbers && disks.empty() && n == 1) continue;  // the header
+    if (!numbers || (v.size() != 3 && v.size() != 4))
+      throw std::invalid_argument(path + ":" + std::to_string(n) + ": '" + line + "' is not x,y,radius[,body] in numbers");
+    dem::scenes::GivenDisk d{v[0], v[1], v[2], -1};
+    if (v.size() == 4) {
+      if (v[3] < 0 || v[3] != std::floor(v[3])) throw std::invalid_argument(path + ":" + std::to_string(n) + ": body id " + field + " must be a whole number >= 0");
+      d.body = static_cast<std::int64_t>(v[3]);
+    }
+    if (!(d.r > 0)) throw std::invalid_argument(path + ":" + std::to_string(n) + ": radius " + std::to_string(d.r) + " must be > 0");
+    disks.push_back(d);
+  }
+  if (disks.empty()) throw std::invalid_argument("--bed " + path + ": no disks in the file");
+  return disks;
+}
+
+void write_bed_csv(const std::string& path, const std::vector<dem::scenes::GivenDisk>& disks) {
+  std::string text = "x,y,radius,body\n";
+  char b[128];
+  for (const auto& d : disks) {
+    std::snprintf(b, sizeof b, "%.17g,%.17g,%.17g,%lld\n", d.x, d.y, d.r, static_cast<long long>(d.body));
+    text += b;
+  }
+  write_file_atomic(path, text);
+}
 
 const char* isa_name(dem::KernelIsa isa) {
   switch (isa) {
@@ -67,17 +126,47 @@ void run_bench(const BenchOptions& opt) {
   int max_threads = 1;
   for (int t : opt.threads) max_threads = std::max(max_threads, t);
   TbbExecutor setup_ex(max_threads);
-  for (int n : opt.elements)
-    for (const std::string& shape : shapes) {
-      dem::scenes::DenseBedSpec spec;
-      spec.elements = n;
-      spec.clumps = shape == "clump";
-      spec.seed = opt.seed;
+  // The beds: one given as CSV, or one built per size and shape.
+  struct Source {
+    int elements;
+    std::string shape;
+  };
+  std::vector<Source> sources;
+  if (!opt.bed.empty()) {
+    sources.push_back({0, "given"});
+  } else {
+    for (int n : opt.elements)
+      for (const std::string& shape : shapes) sources.push_back({n, shape});
+  }
+  if (!opt.export_bed.empty() && sources.size() != 1)
+    throw std::invalid_argument("--export-bed writes one bed: give one --elements and --shape disk or clump");
+  for (const Source& src : sources) {
+      const std::string& shape = src.shape;
       const double t0 = now();
-      if (opt.format != "json") std::fprintf(stderr, "building a settled bed of %d elements (%s)...\n", n, shape.c_str());
-      const std::vector<std::uint8_t> bed = dem::scenes::make_dense_bed(spec, &setup_ex).save();
+      std::vector<std::uint8_t> bed;
+      if (!opt.bed.empty()) {
+        dem::scenes::GivenBedSpec spec;
+        spec.material = opt.material;
+        spec.material.ks = opt.kt_ratio * opt.material.kn;
+        spec.gravity = opt.gravity;
+        spec.dt = opt.dt;
+        bed = dem::scenes::bed_from_disks(read_bed_csv(opt.bed), spec, &setup_ex).save();
+      } else {
+        dem::scenes::DenseBedSpec spec;
+        spec.elements = src.elements;
+        spec.clumps = shape == "clump";
+        spec.seed = opt.seed;
+        if (opt.format != "json") std::fprintf(stderr, "building a settled bed of %d elements (%s)...\n", src.elements, shape.c_str());
+        const dem::World built = dem::scenes::make_dense_bed(spec, &setup_ex);
+        if (!opt.export_bed.empty()) {
+          write_bed_csv(opt.export_bed, dem::scenes::bed_disks(built));
+          if (opt.format != "json") std::fprintf(stderr, "wrote the bed's disks to %s\n", opt.export_bed.c_str());
+        }
+        bed = built.save();
+      }
       const double setup = now() - t0;
-      const long long steps = std::max(10LL, static_cast<long long>(opt.element_steps / n));
+      const int n = dem::World::load(bed).element_count();
+      const long long steps = opt.steps > 0 ? opt.steps : std::max(10LL, static_cast<long long>(opt.element_steps / n));
       for (int t : opt.threads) {
         dem::World w = dem::World::load(bed);
         TbbExecutor ex(t);
@@ -104,9 +193,11 @@ void run_bench(const BenchOptions& opt) {
         r.state_hash = h;
         r.setup_seconds = setup;
         r.isa = isa_name(dem::kernel_isa());
+        r.dt = w.dt();
+        r.critical_dt = w.critical_dt();
         rows.push_back(r);
       }
-    }
+  }
   if (opt.format == "json") {
     Json j;
     j.begin_object().key("runs").begin_array();
@@ -125,17 +216,19 @@ void run_bench(const BenchOptions& opt) {
           .field("state_hash", r.state_hash)
           .field("setup_seconds", r.setup_seconds)
           .field("isa", r.isa)
+          .field("dt_s", r.dt)
+          .field("critical_dt_s", r.critical_dt)
           .end_object();
     j.end_array().end_object();
     std::printf("%s\n", j.str().c_str());
     return;
   }
-  std::printf("%9s %6s %7s %7s %16s %10s %10s %9s %8s %8s  %s\n", "elements", "shape", "threads", "steps",
-              "element-steps/s", "steps/s", "bytes/elem", "contacts", "rebuilds", "isa", "state hash");
+  std::printf("%9s %6s %7s %7s %16s %10s %10s %9s %8s %8s %9s %9s  %s\n", "elements", "shape", "threads", "steps",
+              "element-steps/s", "steps/s", "bytes/elem", "contacts", "rebuilds", "isa", "dt", "crit dt", "state hash");
   for (const BenchRow& r : rows)
-    std::printf("%9d %6s %7d %7lld %16.3e %10.1f %10.0f %9.2f %8lld %8s  %s\n", r.elements, r.shape.c_str(), r.threads,
+    std::printf("%9d %6s %7d %7lld %16.3e %10.1f %10.0f %9.2f %8lld %8s %9.3g %9.3g  %s\n", r.elements, r.shape.c_str(), r.threads,
                 r.steps, r.element_steps_per_s, r.steps_per_s, r.bytes_per_element, r.contacts_per_element, r.rebuilds,
-                r.isa.c_str(), r.state_hash.c_str());
+                r.isa.c_str(), r.dt, r.critical_dt, r.state_hash.c_str());
 }
 
 }  // namespace
@@ -163,7 +256,25 @@ void add_bench_command(CLI::App& app) {
       ->check(CLI::IsMember({"auto", "scalar", "avx2", "avx512"}))
       ->capture_default_str();
   cmd->add_option("--format", opt->format, "table or json")->check(CLI::IsMember({"table", "json"}));
-  cmd->callback([opt] { run_bench(*opt); });
+  cmd->add_option("--steps", opt->steps, "steps per measurement (default: --element-steps / elements)")->check(CLI::PositiveNumber);
+  cmd->add_option("--export-bed", opt->export_bed, "write the built bed's disks as CSV (x,y,radius,body), to run the same bed elsewhere");
+  auto* bed = cmd->add_option("--bed", opt->bed,
+                              "measure on this bed instead: CSV of x,y,radius[,body] in m (walls left, right and below at its "
+                              "bounding box; one material for grains and walls, from the flags below)");
+  const auto given = [&](const char* name, double& v, const char* help) {
+    cmd->add_option(name, v, help)->needs(bed)->capture_default_str();
+  };
+  given("--kn", opt->material.kn, "with --bed: normal stiffness, N/m per m");
+  given("--kt-ratio", opt->kt_ratio, "with --bed: tangential / normal stiffness");
+  given("--damping-ratio", opt->material.damping_ratio, "with --bed: normal damping, fraction of critical (the tangential one too)");
+  given("--mu", opt->material.friction, "with --bed: friction coefficient");
+  given("--density", opt->material.density, "with --bed: grain density, kg/m^3 (disk masses: rho pi r^2 per m)");
+  given("--dt", opt->dt, "with --bed: time step, s (0: 0.2 of the critical step)");
+  given("--gravity", opt->gravity, "with --bed: gravity, m/s^2 downwards");
+  cmd->callback([opt] {
+    opt->material.damping_ratio_t = opt->material.damping_ratio;
+    run_bench(*opt);
+  });
 }
 
 }  // namespace runner

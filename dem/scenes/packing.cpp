@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <stdexcept>
 #include <vector>
 
@@ -117,6 +118,78 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   w.set_energy_guard(true);
   if (!w.run(spec.settle_steps).ok()) throw std::runtime_error("dense bed: settling stopped: " + w.status().message);
   return w;
+}
+
+World bed_from_disks(const std::vector<GivenDisk>& disks, const GivenBedSpec& spec, Executor* ex) {
+  if (disks.empty()) throw std::invalid_argument("given bed: no disks");
+  double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY, rmax = 0;
+  for (std::size_t k = 0; k < disks.size(); ++k) {
+    const GivenDisk& d = disks[k];
+    if (!std::isfinite(d.x) || !std::isfinite(d.y) || !(d.r > 0) || !std::isfinite(d.r))
+      throw std::invalid_argument("given bed: disk " + std::to_string(k + 1) + " (x " + std::to_string(d.x) + ", y " +
+                                  std::to_string(d.y) + ", radius " + std::to_string(d.r) + ") needs finite coordinates and a radius > 0");
+    x0 = std::min(x0, d.x - d.r), x1 = std::max(x1, d.x + d.r);
+    y0 = std::min(y0, d.y - d.r), y1 = std::max(y1, d.y + d.r);
+    rmax = std::max(rmax, d.r);
+  }
+  MaterialDef grain = spec.material;
+  validate(grain);
+  MaterialDef wall = grain;
+  wall.name = "wall";
+  wall.boundary = true;
+  MaterialTable mats;
+  mats.add(grain);
+  mats.add(wall);
+  const double height = y1 - y0;
+  WorldDef def;
+  def.gy = -spec.gravity;
+  def.dt = spec.dt;
+  def.xmin = x0 - 5 * rmax;
+  def.xmax = x1 + 5 * rmax;
+  def.ymin = y0 - 5 * rmax;
+  def.ymax = y1 + height + 10 * rmax;
+  World w(def, mats);
+  w.set_executor(ex);
+  w.add_wall(x0, y0, x1, y0, 1);
+  w.add_wall(x0, y0, x0, y1 + 0.5 * height, 1);
+  w.add_wall(x1, y0, x1, y1 + 0.5 * height, 1);
+  // Bodies: one per id (in the order ids first appear) or per disk without one.
+  std::vector<BodyDef> bodies;
+  std::map<std::int64_t, std::size_t> of_id;
+  for (const GivenDisk& d : disks) {
+    std::size_t b = bodies.size();
+    if (d.body >= 0) {
+      const auto [it, fresh] = of_id.emplace(d.body, bodies.size());
+      b = it->second;
+      if (!fresh) {
+        bodies[b].disks.push_back({d.x, d.y, d.r, 0});
+        continue;
+      }
+    }
+    bodies.emplace_back().disks.push_back({d.x, d.y, d.r, 0});
+  }
+  // Morton order of the first disk of each body, so neighbours in space are neighbours in memory.
+  const double cell = 2 * rmax;
+  const auto morton = [&](const BodyDef& b) {
+    return morton_key(static_cast<std::uint32_t>((b.disks[0].x - x0) / cell), static_cast<std::uint32_t>((b.disks[0].y - y0) / cell));
+  };
+  std::vector<std::size_t> order(bodies.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return morton(bodies[a]) < morton(bodies[b]); });
+  for (std::size_t k : order) w.add_body(bodies[k]);
+  return w;
+}
+
+std::vector<GivenDisk> bed_disks(const World& w) {
+  std::vector<GivenDisk> out;
+  const auto x = w.element_x(), y = w.element_y(), r = w.element_r();
+  const auto body = w.element_body();
+  std::map<std::uint32_t, std::int64_t> ids;
+  for (std::size_t e = 0; e < x.size(); ++e) {
+    const auto [it, fresh] = ids.emplace(body[e], static_cast<std::int64_t>(ids.size()));
+    out.push_back({x[e], y[e], r[e], it->second});
+  }
+  return out;
 }
 
 }  // namespace dem::scenes

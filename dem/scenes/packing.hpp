@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "dem/executor.hpp"
 #include "dem/material.hpp"
@@ -29,5 +30,23 @@ struct DenseBedSpec {
 
 // The walls are bodies 0..2 (floor, left, right) and 3 (the lifted lid).
 World make_dense_bed(const DenseBedSpec& spec, Executor* ex = nullptr);
+
+// A bed given disk by disk, as another code (LAMMPS, EDEM, Chrono) wrote it or as bed_disks()
+// exports one, so that both codes run the identical bed.
+struct GivenDisk {
+  double x = 0, y = 0, r = 0;  // m
+  std::int64_t body = -1;      // disks sharing an id >= 0 form one rigid clump; -1: a body of its own
+};
+struct GivenBedSpec {
+  MaterialDef material;  // grains and walls alike
+  double gravity = 9.81; // m/s^2, downwards
+  double dt = 0;         // s; 0 = the world's default fraction of the critical step
+};
+// Walls on the left, right and bottom of the disks' bounding box (bodies 0..2), the grains in
+// Morton order of their positions after them. Throws std::invalid_argument naming the disk
+// for a radius that is not positive or a coordinate that is not finite.
+World bed_from_disks(const std::vector<GivenDisk>& disks, const GivenBedSpec& spec, Executor* ex = nullptr);
+// The disks of a world's grains (every body with disks), body ids numbered from 0.
+std::vector<GivenDisk> bed_disks(const World& w);
 
 }  // namespace dem::scenes

@@ -2,7 +2,11 @@
 // guards, energy bookkeeping, kinematic bodies and servo walls.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <map>
+#include <set>
+#include <tuple>
 
 #include "dem/random.hpp"
 #include "dem/scenes/packing.hpp"
@@ -401,6 +405,41 @@ TEST(World, ServoWallHoldsItsTargetForce) {
   w.set_servo(lid, ServoDef{.axis = 1, .target = 5.0, .gain = -2e-4, .max_speed = 0.05});
   ASSERT_TRUE(w.run(40000).ok()) << w.status().message;
   EXPECT_NEAR(w.body_fy()[lid], 5.0, 0.01);
+}
+
+// A bed written out disk by disk and read back (what `bench --export-bed` and `--bed` do) is
+// the same set of disks in the same clumps, whatever order the reader puts them in.
+TEST(GivenBed, DisksAndClumpsSurviveTheRoundTrip) {
+  scenes::DenseBedSpec spec;
+  spec.elements = 300;
+  spec.clumps = true;
+  spec.growth_steps = 200;
+  spec.settle_steps = 100;
+  const World built = scenes::make_dense_bed(spec);
+  const std::vector<scenes::GivenDisk> out = scenes::bed_disks(built);
+  ASSERT_EQ(out.size(), 300u);
+  scenes::GivenBedSpec given;
+  const World w = scenes::bed_from_disks(out, given);
+  EXPECT_EQ(w.element_count(), built.element_count());
+  EXPECT_EQ(w.body_count(), built.body_count() - 1);  // three walls, not the dense bed's four (no lid)
+  const auto as_set = [](const std::vector<scenes::GivenDisk>& d) {
+    // Each disk with the set of its clump mates' positions: clumps, not their numbering.
+    std::map<std::int64_t, std::set<std::pair<double, double>>> mates;
+    for (const auto& x : d) mates[x.body].insert({x.x, x.y});
+    std::set<std::tuple<double, double, double, std::set<std::pair<double, double>>>> s;
+    for (const auto& x : d) s.insert({x.x, x.y, x.r, mates[x.body]});
+    return s;
+  };
+  EXPECT_EQ(as_set(scenes::bed_disks(w)), as_set(out));
+  // Bad disks are refused with their number.
+  std::vector<scenes::GivenDisk> bad = out;
+  bad[7].r = -1;
+  try {
+    (void)scenes::bed_from_disks(bad, given);
+    ADD_FAILURE() << "a negative radius was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("disk 8"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

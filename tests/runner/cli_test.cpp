@@ -36,6 +36,30 @@ TEST(Cli, BenchReportsThroughputAndIdenticalStates) {
   EXPECT_EQ(r.out.substr(first + 14, 16), r.out.substr(second + 14, 16));
 }
 
+TEST(Cli, BenchRunsABedGivenAsCsvTheSameOnEveryThreadCount) {
+  const std::string csv = testing::TempDir() + "/cli_bench_bed.csv";
+  Result r = run("bench --elements 1000 --shape disk --threads 1 --steps 10 --export-bed " + csv, true);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("bench --bed " + csv + " --threads 1,2 --steps 300 --kt-ratio 0.2857 --dt 2e-7 --format json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"shape\":\"given\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"elements\":1000,"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"dt_s\":1.9999999999999999e-07"), std::string::npos) << r.out;
+  const auto first = r.out.find("\"state_hash\":\"");
+  const auto second = r.out.find("\"state_hash\":\"", first + 1);
+  ASSERT_NE(second, std::string::npos);
+  EXPECT_EQ(r.out.substr(first + 14, 16), r.out.substr(second + 14, 16));
+  // A bad line is named with its number; the contact flags need --bed.
+  const std::string bad = testing::TempDir() + "/cli_bench_bad.csv";
+  std::FILE* f = std::fopen(bad.c_str(), "w");
+  std::fputs("x,y,radius\n0.001,0.001,0.0005\n0.003,0.001\n", f);
+  std::fclose(f);
+  r = run("bench --bed " + bad + " --steps 10", true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("cli_bench_bad.csv:3: '0.003,0.001' is not x,y,radius[,body]"), std::string::npos) << r.out;
+  EXPECT_NE(run("bench --kn 1e8").code, 0);
+}
+
 TEST(Json, EscapesAndNumbers) {
   runner::Json j;
   j.begin_object().field("a\"b", 1.5).field("n", 3).key("list").begin_array().value("x\n").value(true).end_array().end_object();
