@@ -245,9 +245,9 @@ campaign_full() {
   # One job first, with room: the result that must come through intact.
   "$regolith" run --threads 2 --max-jobs 1 --db "$db" >"$dir/first.log" 2>&1 || fault "full: the first job failed"
   local earlier; earlier=$(digests "$db")
-  local size_kb; size_kb=$(du -k "$db" | cut -f1)
-  # Room for the next job's checkpoints but not its results.
-  local cap; cap=$(awk -v k="$size_kb" 'BEGIN { printf "%.2f", k / 1000 + 0.15 }')
+  # Capped at its present size: the next job's checkpoints and results have only the pages
+  # the first job's checkpoint freed.
+  local cap; cap=$(awk -v n="$(q "$db" "PRAGMA page_count")" -v s="$(q "$db" "PRAGMA page_size")" 'BEGIN { printf "%.6f", n * s / 1e6 }')
   local rc=0
   "$regolith" run --threads 2 --checkpoint-s 0.3 --max-store-mb "$cap" --db "$db" >"$dir/capped.log" 2>&1 || rc=$?
   local clear=no; grep -q "store reached its size limit" "$dir/capped.log" && grep -q "stopped because the store cannot be written" "$dir/capped.log" && clear=yes
@@ -263,7 +263,8 @@ campaign_full() {
   differ=$(differing "$reference" "$db")
   check "full: $done of $n jobs done once there was room" [ "$done" = "$n" ]
   check "full: $differ results differ from the clean run" [ "$differ" = 0 ]
-  local line="full: store capped at $cap MB stopped with a clear error (exit $rc), integrity_check ok, the earlier result intact;"
+  local stage=checkpoint; grep -q "INSERT INTO results\|INSERT INTO series\|INSERT INTO snapshots" "$dir/capped.log" && stage="result transaction"
+  local line="full: store capped at its size ($cap MB) stopped at a $stage with a clear error (exit $rc), integrity_check ok, the earlier result intact;"
   line+=" with room $done/$n jobs done, $differ differ from a clean run"
 
   # A real full disk, where a tmpfs can be mounted: the store, then a report folder.
@@ -498,7 +499,8 @@ campaign_fuzz() {
       mkdir -p "$src/tests/faults/found/$target" && cp "$dir/$target/artifacts/"* "$src/tests/faults/found/$target/"
       say "fuzz: copied them to tests/faults/found/$target; once fixed, move them to tests/faults/corpus/$target"
     fi
-    line+=" $target parser/guard: $runs inputs in $fuzz_s s, $crashes crashes;"
+    local what="the study parser"; [[ $target == query ]] && what="query's read-only guard"
+    line+=" $what: $runs inputs in $fuzz_s s, $crashes crashes;"
   done
   figure "$line"
 }
