@@ -13,17 +13,24 @@
 
 namespace dem::scenes {
 
-World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
-  if (spec.elements < 1) throw std::invalid_argument("dense bed: elements = " + std::to_string(spec.elements) + " must be >= 1");
-  if (!(spec.rmin > 0) || !(spec.rmax >= spec.rmin))
-    throw std::invalid_argument("dense bed: need 0 < rmin <= rmax");
-  const MaterialDef grain = spec.table2 ? table2_material() : spec.material;
+namespace {
+// Material 0 the grains, 1 the walls: the grains' law, used as it is against any grain.
+MaterialTable grain_and_wall(const MaterialDef& grain) {
   MaterialDef wall = grain;
   wall.name = "wall";
   wall.boundary = true;
   MaterialTable mats;
   mats.add(grain);
   mats.add(wall);
+  return mats;
+}
+}  // namespace
+
+World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
+  if (spec.elements < 1) throw std::invalid_argument("dense bed: elements = " + std::to_string(spec.elements) + " must be >= 1");
+  if (!(spec.rmin > 0) || !(spec.rmax >= spec.rmin))
+    throw std::invalid_argument("dense bed: need 0 < rmin <= rmax");
+  const MaterialTable mats = grain_and_wall(spec.table2 ? table2_material() : spec.material);
   Random rng(spec.seed);
   const int per = spec.clumps ? 3 : 1;
   const int grains = (spec.elements + per - 1) / per;
@@ -132,14 +139,8 @@ World bed_from_disks(const std::vector<GivenDisk>& disks, const GivenBedSpec& sp
     y0 = std::min(y0, d.y - d.r), y1 = std::max(y1, d.y + d.r);
     rmax = std::max(rmax, d.r);
   }
-  MaterialDef grain = spec.material;
-  validate(grain);
-  MaterialDef wall = grain;
-  wall.name = "wall";
-  wall.boundary = true;
-  MaterialTable mats;
-  mats.add(grain);
-  mats.add(wall);
+  validate(spec.material);
+  const MaterialTable mats = grain_and_wall(spec.material);
   const double height = y1 - y0;
   WorldDef def;
   def.gy = -spec.gravity;
