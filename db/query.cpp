@@ -9,6 +9,9 @@ ReadOnlyGuard::ReadOnlyGuard(Connection& c, double timeout_s)
       until_(std::chrono::steady_clock::now() +
              std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout_s))) {
   sqlite3_set_authorizer(c_.handle(), authorise, this);
+  // No value past 128 MB (randomblob(1e9) || randomblob(1e9) would take gigabytes); the
+  // largest stored blob, a paper-scale snapshot, is a few MB.
+  sqlite3_limit(c_.handle(), SQLITE_LIMIT_LENGTH, 128 << 20);
   // A runaway query (a recursive CTE without an end) is stopped; while it runs, its snapshot
   // would keep the runners' WAL from being checkpointed.
   sqlite3_progress_handler(

@@ -164,8 +164,9 @@ class Slot {
         if (c)
           for (const auto& k : store_.counts(sh_.opt->study)) pending += k.status == "pending" ? k.jobs : 0;
       } catch (const db::Error& e) {
+        // The slot stops either way; so does the runner, saying why, with a non-zero exit.
         note(std::string("could not claim a job: ") + e.what());
-        if (e.store_unwritable()) halt(e);
+        halt(e);
       }
       int threads = 1;
       {
@@ -404,20 +405,30 @@ class Slot {
       if (stored) ++sh_.done;
       sh_.job_seconds += wall - before;  // this process's share
     } catch (const Stopped&) {
-      store_.release(c.id, c.token);
+      give_back(c);
       std::lock_guard lock(sh_.m);
       ++sh_.stopped;
     } catch (const db::Error& e) {
-      // The store, not the job, failed: no attempt is charged and the checkpoint stays.
-      note("job " + std::to_string(c.id) + ": the store failed (" + e.what() + "); the job goes back to the queue");
-      if (e.store_unwritable()) halt(e);
+      if (e.store_unwritable()) {
+        // The store, not the job, failed: no attempt is charged and the checkpoint stays.
+        note("job " + std::to_string(c.id) + ": the store failed (" + e.what() + "); the job goes back to the queue");
+        halt(e);
+        give_back(c);
+        std::lock_guard lock(sh_.m);
+        ++sh_.stopped;
+        return;
+      }
+      // An error that would come back on every try (a constraint, a column the store lacks):
+      // charged as an attempt, so that --max-attempts ends it instead of a loop.
+      note("job " + std::to_string(c.id) + " (" + c.label + "): the store refused it on attempt " + std::to_string(c.attempts) + ": " +
+           e.what());
       try {
-        store_.release(c.id, c.token);
-      } catch (const db::Error&) {
-        // If even that fails, the job's heartbeat goes stale and it is requeued.
+        store_.fail(c.id, c.token, e.what(), sh_.opt->max_attempts);
+      } catch (const std::exception& e2) {
+        note(std::string("could not record the failure: ") + e2.what());
       }
       std::lock_guard lock(sh_.m);
-      ++sh_.stopped;
+      ++sh_.failed;
     } catch (const std::exception& e) {
       note("job " + std::to_string(c.id) + " (" + c.label + ") failed on attempt " + std::to_string(c.attempts) + ": " + e.what());
       try {
@@ -451,6 +462,15 @@ class Slot {
   }
 
   bool stopping() const { return g_stop || sh_.halt; }
+
+  // Back to the queue, its checkpoint kept. If even that fails, the job's heartbeat goes
+  // stale (or its process is seen gone) and the next claim requeues it.
+  void give_back(const db::Claim& c) {
+    try {
+      store_.release(c.id, c.token);
+    } catch (const db::Error&) {
+    }
+  }
 
   void halt(const db::Error& e) {
     std::lock_guard lock(sh_.m);
@@ -526,7 +546,7 @@ void run_jobs(const RunOptions& o) {
   const auto start = clock_type::now();
   auto last_beat = start, last_log = start;
   int drawn = 0;
-  bool told_stop = false;
+  bool told_stop = false, told_halt = false;
   const auto draw = [&](bool final) {
     std::lock_guard lock(sh.m);
     const double elapsed = std::chrono::duration<double>(clock_type::now() - start).count();
@@ -568,8 +588,8 @@ void run_jobs(const RunOptions& o) {
   while (active > 0) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     const auto now = clock_type::now();
-    if (sh.halt && !told_stop) {
-      told_stop = true;
+    if (sh.halt && !told_halt) {
+      told_halt = true;
       std::lock_guard lock(sh.m);
       sh.messages.push_back("stopping: the store cannot be written; running jobs go back to the queue with their last checkpoints");
     }

@@ -768,9 +768,14 @@ Study load_study(const std::string& path, std::size_t max_jobs) {
                      " bytes (a study of 100000 jobs takes a few kilobytes)");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw StudyError(path + ": cannot read the study file");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return parse_study(ss.str(), path, max_jobs);
+  // At most one byte past the limit, whatever the file is (a pipe, /dev/zero).
+  std::string text(kMaxStudyBytes + 1, '\0');
+  f.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(f.gcount()));
+  if (text.size() > kMaxStudyBytes)
+    throw StudyError(path + ": more than " + std::to_string(kMaxStudyBytes) + " bytes; a study file may hold at most " +
+                     std::to_string(kMaxStudyBytes) + " bytes (a study of 100000 jobs takes a few kilobytes)");
+  return parse_study(text, path, max_jobs);
 }
 
 }  // namespace runner

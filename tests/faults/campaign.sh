@@ -254,7 +254,7 @@ campaign_full() {
   check "full: the capped run exited $rc (1 expected)" [ "$rc" = 1 ]
   check "full: the capped run did not say why it stopped (see $dir/capped.log)" [ "$clear" = yes ]
   check "full: integrity_check failed on the capped store" integrity "$db"
-  check "full: the earlier result changed" [ "$(join <(echo "$earlier") <(digests "$db") | awk '$2 != $3' | wc -l)" = 0 ]
+  check "full: the earlier result changed or went" [ "$(join -a 1 <(echo "$earlier") <(digests "$db") | awk '$2 != $3' | wc -l)" = 0 ]
   local running; running=$(q "$db" "SELECT count(*) FROM jobs WHERE status IN ('running', 'failed')")
   check "full: $running jobs left running or failed after the stop" [ "$running" = 0 ]
   "$regolith" run --threads 2 --db "$db" >"$dir/freed.log" 2>&1 || fault "full: the run with room failed"
@@ -311,16 +311,25 @@ campaign_locked() {
   mkdir -p "$dir"
   chmod 777 "$dir"
   "$regolith" study add "$study" --db "$db" >/dev/null
-  local before; before=$(sha256sum <"$db")
-  # Another process holds the write lock for 6 s; the busy timeout is 1 s.
-  { echo "BEGIN IMMEDIATE;"; echo "UPDATE jobs SET cost = cost;"; sleep 6; echo "ROLLBACK;"; } | sqlite3 "$db" &
+  # Another process (sqlite3, fed through a FIFO) holds the write lock until the three
+  # commands have returned; the busy timeout is 1 s.
+  mkfifo "$dir/holder"
+  sqlite3 "$db" <"$dir/holder" >/dev/null 2>&1 &
   local holder=$!
-  sleep 0.5
+  exec 3>"$dir/holder"
+  printf 'BEGIN IMMEDIATE;\nUPDATE jobs SET cost = cost;\n' >&3
+  local k
+  for k in $(seq 100); do
+    sqlite3 -cmd ".timeout 0" "$db" "BEGIN IMMEDIATE; ROLLBACK;" >/dev/null 2>&1 || break
+    sleep 0.05
+  done
   local rc1=0 rc2=0 rc3=0 t0; t0=$(now)
   "$regolith" --busy-s 1 run --threads 1 --db "$db" >"$dir/run.log" 2>&1 || rc1=$?
   local waited; waited=$(elapsed "$t0")
   "$regolith" --busy-s 1 study add "$study" --db "$db" >"$dir/add.log" 2>&1 || rc2=$?
   "$regolith" status --db "$db" >"$dir/status.log" 2>&1 || rc3=$?
+  printf 'ROLLBACK;\n' >&3
+  exec 3>&-
   wait "$holder" || true
   check "locked: run against a held lock exited $rc1 (1 expected)" [ "$rc1" = 1 ]
   check "locked: run did not name the lock (see $dir/run.log)" grep -q "held the write lock" "$dir/run.log"
@@ -333,16 +342,22 @@ campaign_locked() {
   local line="locked: a write lock held past the 1 s busy timeout: run and study add stopped naming it (after $waited s), status read on;"
   line+=" after release the run went on"
 
-  # A read-only file and a folder that cannot be written, as an ordinary user (root may write anything).
-  local as=() rdb=$dir/ro.db
-  [[ $(id -u) -eq 0 ]] && as=(setpriv --reuid=65534 --regid=65534 --clear-groups)
-  cp "$db" "$rdb"; [[ -f $db-wal ]] && sqlite3 "$rdb" "PRAGMA wal_checkpoint(TRUNCATE)" >/dev/null
+  # A read-only file and a folder that cannot be written, as an ordinary user (root may write
+  # anything), running a copy of the executable that user may reach wherever the build is.
+  local as=() rdb=$dir/ro.db ro_regolith=$regolith
+  if [[ $(id -u) -eq 0 ]]; then
+    as=(setpriv --reuid=65534 --regid=65534 --clear-groups)
+    mkdir -p "$work/bin" && cp "$regolith" "$work/bin/regolith" && chmod 755 "$work/bin" "$work/bin/regolith"
+    ro_regolith=$work/bin/regolith
+  fi
+  sqlite3 "$db" "PRAGMA wal_checkpoint(TRUNCATE)" >/dev/null
+  cp "$db" "$rdb"
   chmod 444 "$rdb"
   local ro_before; ro_before=$(sha256sum <"$rdb")
   rc1=0 rc2=0 rc3=0
-  "${as[@]}" "$regolith" study add "$study" --db "$rdb" >"$dir/ro-add.log" 2>&1 || rc1=$?
-  "${as[@]}" "$regolith" run --db "$rdb" >"$dir/ro-run.log" 2>&1 || rc2=$?
-  "${as[@]}" "$regolith" status --db "$rdb" >"$dir/ro-status.log" 2>&1 || rc3=$?
+  "${as[@]}" "$ro_regolith" study add "$study" --db "$rdb" >"$dir/ro-add.log" 2>&1 || rc1=$?
+  "${as[@]}" "$ro_regolith" run --db "$rdb" >"$dir/ro-run.log" 2>&1 || rc2=$?
+  "${as[@]}" "$ro_regolith" status --db "$rdb" >"$dir/ro-status.log" 2>&1 || rc3=$?
   check "locked: study add on a read-only file exited $rc1" [ "$rc1" = 1 ]
   check "locked: run on a read-only file exited $rc2" [ "$rc2" = 1 ]
   check "locked: the read-only error is not clear (see $dir/ro-run.log)" grep -q "cannot be written" "$dir/ro-run.log"
@@ -350,8 +365,8 @@ campaign_locked() {
   check "locked: the read-only file changed" [ "$(sha256sum <"$rdb")" = "$ro_before" ]
   mkdir -p "$dir/closed"; cp "$rdb" "$dir/closed/s.db"; chmod 666 "$dir/closed/s.db"; chmod 555 "$dir/closed"
   rc1=0 rc2=0
-  "${as[@]}" "$regolith" run --db "$dir/closed/s.db" >"$dir/closed-run.log" 2>&1 || rc1=$?
-  "${as[@]}" "$regolith" study add "$study" --db "$dir/closed/new.db" >"$dir/closed-add.log" 2>&1 || rc2=$?
+  "${as[@]}" "$ro_regolith" run --db "$dir/closed/s.db" >"$dir/closed-run.log" 2>&1 || rc1=$?
+  "${as[@]}" "$ro_regolith" study add "$study" --db "$dir/closed/new.db" >"$dir/closed-add.log" 2>&1 || rc2=$?
   chmod 755 "$dir/closed"
   check "locked: run in a folder that cannot be written exited $rc1" [ "$rc1" = 1 ]
   check "locked: a new store in a folder that cannot be written exited $rc2" [ "$rc2" = 1 ]

@@ -56,7 +56,12 @@ TEST(Cli, BenchRunsABedGivenAsCsvTheSameOnEveryThreadCount) {
   std::fclose(f);
   r = run("bench --bed " + bad + " --steps 10", true);
   EXPECT_NE(r.code, 0);
-  EXPECT_NE(r.out.find("cli_bench_bad.csv:3: '0.003,0.001' is not x,y,radius[,body]"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("cli_bench_bad.csv:3: '0.003,0.001' has 2 fields"), std::string::npos) << r.out;
+  f = std::fopen(bad.c_str(), "w");
+  std::fputs("# a comment\n0.001,0.001,inf\n", f);
+  std::fclose(f);
+  r = run("bench --bed " + bad + " --steps 10", true);
+  EXPECT_NE(r.out.find("cli_bench_bad.csv:2: 'inf' is not a finite number"), std::string::npos) << r.out;
   EXPECT_NE(run("bench --kn 1e8").code, 0);
 }
 

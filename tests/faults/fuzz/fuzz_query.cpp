@@ -1,6 +1,8 @@
-// Fuzz target: the guard of `regolith query`. Whatever SQL comes in, the store's file stays
-// byte for byte as it was and no file appears beside it; statements the guard accepts must
-// be read-only by SQLite's own account. A violation aborts, so libFuzzer keeps the input.
+// Fuzz target: the guard of `regolith query`. Whatever SQL comes in, the store's file and its
+// WAL stay byte for byte as they were and no file appears beside them. The statements run on
+// a connection that could write (`query` itself opens the file read-only as well), so the
+// guard alone stands between the input and the store. A violation aborts, so libFuzzer keeps
+// the input.
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -23,9 +25,11 @@ namespace fs = std::filesystem;
 
 struct Fixture {
   fs::path dir, file;
-  std::string bytes;              // the store's file as made
+  std::string bytes, wal;         // the store's file and its WAL as made
   std::unique_ptr<db::Store> keeper;  // holds the WAL files, as `query` does
   std::size_t entries = 0;
+  fs::path here;  // the working folder, where relative paths land
+  std::size_t here_entries = 0;
 };
 
 std::string read_all(const fs::path& p) {
@@ -53,9 +57,13 @@ Fixture& fixture() {
                    {"ffeeddccbbaa99887766554433221100", "{\"slip\":0.7}", "slip=0.7", 2.0}});
       s.connection().exec("PRAGMA wal_checkpoint(TRUNCATE)");
     }
-    x->bytes = read_all(x->file);
     x->keeper = std::make_unique<db::Store>(db::Store::open(x->file.string(), false, true));
+    x->bytes = read_all(x->file);
+    x->wal = read_all(x->file.string() + "-wal");
     x->entries = count_entries(x->dir);
+    // Relative paths (ATTACH 'x.db', VACUUM INTO 'copy.db') land in the working folder.
+    x->here = fs::current_path();
+    x->here_entries = count_entries(x->here);
     return x;
   }();
   return *f;
@@ -67,13 +75,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Fixture& f = fixture();
   const std::string sql(reinterpret_cast<const char*>(data), size);
   {
-    db::Connection c(f.file.string(), db::Connection::Mode::read_only);
+    db::Connection c(f.file.string(), db::Connection::Mode::read_write);
     db::ReadOnlyGuard guard(c, 2.0);
     try {
       for (const std::string& s : guard.statements(sql)) {
         sqlite3_stmt* raw = nullptr;
         if (sqlite3_prepare_v2(c.handle(), s.c_str(), -1, &raw, nullptr) == SQLITE_OK && raw) {
-          if (!sqlite3_stmt_readonly(raw)) std::abort();
           for (int rows = 0; rows < 10000 && sqlite3_step(raw) == SQLITE_ROW; ++rows) {
           }
         }
@@ -83,6 +90,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     } catch (const db::Error&) {
     }
   }
-  if (read_all(f.file) != f.bytes || count_entries(f.dir) != f.entries) std::abort();
+  if (read_all(f.file) != f.bytes || read_all(f.file.string() + "-wal") != f.wal || count_entries(f.dir) != f.entries ||
+      count_entries(f.here) != f.here_entries)
+    std::abort();
   return 0;
 }
