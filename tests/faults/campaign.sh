@@ -296,10 +296,18 @@ campaign_full() {
     check "full: a report into a full folder exited $rc (non-zero expected)" [ "$rc" != 0 ]
     check "full: the failed report did not name the disk's reason (see $dir/report2.log)" grep -q "No space left on device" "$dir/report2.log"
     check "full: the failed report changed the earlier one" [ "$(cd "$rfs/report" && find . -type f -exec sha256sum {} + | sort)" = "$listing" ]
+    # A SLURM export into the full folder: refused, and no partial file left behind.
+    "$regolith" study add "$study" --db "$dir/export.db" >/dev/null
+    rc=0
+    "$regolith" export slurm "$(q "$reference" "SELECT name FROM studies")" --db "$dir/export.db" --out "$rfs/export" >"$dir/export.log" 2>&1 || rc=$?
+    check "full: an export into a full folder exited $rc (non-zero expected; see $dir/export.log)" [ "$rc" != 0 ]
+    check "full: the failed export did not name the disk's reason (see $dir/export.log)" grep -q "No space left on device" "$dir/export.log"
+    check "full: the failed export left partial files" [ -z "$(find "$rfs" -name '*.partial.*' -print -quit)" ]
     rm -f "$rfs/filler"
     "$regolith" report "$(q "$reference" "SELECT name FROM studies")" --db "$reference" --out "$rfs/report" >"$dir/report3.log" 2>&1 ||
       fault "full: the report with room failed"
-    line+="; report into a full tmpfs: refused (exit $rc) naming the disk's reason, the earlier report untouched, with room written"
+    line+="; report into a full tmpfs: refused naming the disk's reason, the earlier report untouched, with room written;"
+    line+=" an export there refused, no partial file left"
   else
     line+="; no tmpfs could be mounted by this user, so the real full-disk cases were not run"
   fi
@@ -388,6 +396,11 @@ campaign_hostile() {
   check "hostile: a 100 MB study file exited $rc" [ "$rc" = 1 ]
   check "hostile: the 100 MB refusal is not clear" grep -q "may hold at most" "$dir/huge.log"
   check "hostile: a refused file made a store" [ ! -e "$db" ]
+  # A study "file" without end.
+  rc=0
+  "$regolith" study add /dev/zero --db "$db" >"$dir/zero.log" 2>&1 || rc=$?
+  check "hostile: study add /dev/zero exited $rc" [ "$rc" = 1 ]
+  check "hostile: the /dev/zero refusal is not clear" grep -q "may hold at most" "$dir/zero.log"
   # A sweep of 10^7 jobs, refused with its count; the limit is settable.
   { sed -n '1,/^\[sweep\]/p' "$src/studies/tiny.toml" | grep -v '^\[sweep\]'
     echo "[sweep]"
@@ -435,7 +448,7 @@ campaign_hostile() {
   rc=0
   "$regolith" study add "$dir/badname.toml" --db "$odb" >"$dir/badname.log" 2>&1 || rc=$?
   check "hostile: a study name with quotes and unicode was not refused with the rule" grep -q "may hold only letters" "$dir/badname.log"
-  figure "hostile: a 100 MB study file refused in $huge_s s; a 10^7-job sweep refused with its count (limit settable with --max-jobs);" \
+  figure "hostile: a 100 MB study file refused in $huge_s s, /dev/zero as a study file refused; a 10^7-job sweep refused with its count (limit settable with --max-jobs);" \
     "quotes, spaces, \$ and unicode in the study file, store, export, SLURM script (run as an array task), merge and report paths work;" \
     "a study name with them is refused naming the rule"
 }

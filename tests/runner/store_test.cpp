@@ -207,6 +207,10 @@ TEST(Store, QueryIsReadOnly) {
   }
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM jobs")), 6);
   EXPECT_EQ(query(db, "PRAGMA integrity_check"), "integrity_check\nok\n");
+  // No value past 128 MB: a query cannot take the machine's memory.
+  const auto big = run("query \"SELECT length(randomblob(200000000))\" --db " + db, true);
+  EXPECT_NE(big.code, 0);
+  EXPECT_NE(big.out.find("too big"), std::string::npos) << big.out;
   EXPECT_FALSE(fs::exists(dir / "copy.db"));
   const auto json = run("query \"SELECT label FROM study_jobs ORDER BY label LIMIT 1\" --format json --db " + db);
   EXPECT_EQ(json.out, "[{\"label\":\"gravity=1.63 charge_scale=1 slip=0.1\"}]\n");
