@@ -154,62 +154,62 @@ void run_bench(const BenchOptions& opt) {
   if (!opt.export_bed.empty() && sources.size() != 1)
     throw std::invalid_argument("--export-bed writes one bed: give one --elements and --shape disk or clump");
   for (const Source& src : sources) {
-      const std::string& shape = src.shape;
-      const double t0 = now();
-      std::vector<std::uint8_t> bed;
+    const std::string& shape = src.shape;
+    const double t0 = now();
+    const dem::World built = [&] {
       if (!opt.bed.empty()) {
         dem::scenes::GivenBedSpec spec;
         spec.material = opt.material;
         spec.material.ks = opt.kt_ratio * opt.material.kn;
         spec.gravity = opt.gravity;
         spec.dt = opt.dt;
-        bed = dem::scenes::bed_from_disks(read_bed_csv(opt.bed), spec, &setup_ex).save();
-      } else {
-        dem::scenes::DenseBedSpec spec;
-        spec.elements = src.elements;
-        spec.clumps = shape == "clump";
-        spec.seed = opt.seed;
-        if (opt.format != "json") std::fprintf(stderr, "building a settled bed of %d elements (%s)...\n", src.elements, shape.c_str());
-        const dem::World built = dem::scenes::make_dense_bed(spec, &setup_ex);
-        if (!opt.export_bed.empty()) {
-          write_bed_csv(opt.export_bed, dem::scenes::bed_disks(built));
-          if (opt.format != "json") std::fprintf(stderr, "wrote the bed's disks to %s\n", opt.export_bed.c_str());
-        }
-        bed = built.save();
+        return dem::scenes::bed_from_disks(read_bed_csv(opt.bed), spec, &setup_ex);
       }
-      const double setup = now() - t0;
-      const int n = dem::World::load(bed).element_count();
-      const long long steps = opt.steps > 0 ? opt.steps : std::max(10LL, static_cast<long long>(opt.element_steps / n));
-      for (int t : opt.threads) {
-        dem::World w = dem::World::load(bed);
-        TbbExecutor ex(t);
-        w.set_executor(&ex);
-        const long long rebuilds0 = w.counters().rebuilds;
-        w.run(5);  // warm the caches and the thread pool
-        const double t1 = now();
-        const dem::Status st = w.run(steps);
-        const double sec = now() - t1;
-        if (!st.ok()) throw std::runtime_error("bench bed stopped: " + st.message);
-        BenchRow r;
-        r.elements = w.element_count();
-        r.shape = shape;
-        r.threads = t;
-        r.steps = steps;
-        r.seconds = sec;
-        r.element_steps_per_s = static_cast<double>(steps) * r.elements / sec;
-        r.steps_per_s = static_cast<double>(steps) / sec;
-        r.bytes_per_element = static_cast<double>(w.bytes_allocated()) / r.elements;
-        r.contacts_per_element = static_cast<double>(w.counters().touching) / r.elements;
-        r.rebuilds = w.counters().rebuilds - rebuilds0;
-        char h[24];
-        std::snprintf(h, sizeof h, "%016llx", static_cast<unsigned long long>(w.state_hash()));
-        r.state_hash = h;
-        r.setup_seconds = setup;
-        r.isa = isa_name(dem::kernel_isa());
-        r.dt = w.dt();
-        r.critical_dt = w.critical_dt();
-        rows.push_back(r);
-      }
+      dem::scenes::DenseBedSpec spec;
+      spec.elements = src.elements;
+      spec.clumps = shape == "clump";
+      spec.seed = opt.seed;
+      if (opt.format != "json") std::fprintf(stderr, "building a settled bed of %d elements (%s)...\n", src.elements, shape.c_str());
+      return dem::scenes::make_dense_bed(spec, &setup_ex);
+    }();
+    if (!opt.export_bed.empty()) {
+      write_bed_csv(opt.export_bed, dem::scenes::bed_disks(built));
+      if (opt.format != "json") std::fprintf(stderr, "wrote the bed's disks to %s\n", opt.export_bed.c_str());
+    }
+    const std::vector<std::uint8_t> bed = built.save();  // every thread count starts from these bytes
+    const double setup = now() - t0;
+    const int n = built.element_count();
+    const long long steps = opt.steps > 0 ? opt.steps : std::max(10LL, static_cast<long long>(opt.element_steps / n));
+    for (int t : opt.threads) {
+      dem::World w = dem::World::load(bed);
+      TbbExecutor ex(t);
+      w.set_executor(&ex);
+      const long long rebuilds0 = w.counters().rebuilds;
+      w.run(5);  // warm the caches and the thread pool
+      const double t1 = now();
+      const dem::Status st = w.run(steps);
+      const double sec = now() - t1;
+      if (!st.ok()) throw std::runtime_error("bench bed stopped: " + st.message);
+      BenchRow r;
+      r.elements = w.element_count();
+      r.shape = shape;
+      r.threads = t;
+      r.steps = steps;
+      r.seconds = sec;
+      r.element_steps_per_s = static_cast<double>(steps) * r.elements / sec;
+      r.steps_per_s = static_cast<double>(steps) / sec;
+      r.bytes_per_element = static_cast<double>(w.bytes_allocated()) / r.elements;
+      r.contacts_per_element = static_cast<double>(w.counters().touching) / r.elements;
+      r.rebuilds = w.counters().rebuilds - rebuilds0;
+      char h[24];
+      std::snprintf(h, sizeof h, "%016llx", static_cast<unsigned long long>(w.state_hash()));
+      r.state_hash = h;
+      r.setup_seconds = setup;
+      r.isa = isa_name(dem::kernel_isa());
+      r.dt = w.dt();
+      r.critical_dt = w.critical_dt();
+      rows.push_back(r);
+    }
   }
   if (opt.format == "json") {
     Json j;

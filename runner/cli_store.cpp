@@ -1,6 +1,5 @@
 // The store's commands: `study add|list|show|remove|keys`, `status`, `job retry|cancel` and
 // `query` (read-only SQL).
-#include <chrono>
 #include <cstdio>
 #include <limits>
 #include <memory>

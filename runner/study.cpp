@@ -762,10 +762,6 @@ Study parse_study(const std::string& text, const std::string& source, std::size_
 Study load_study(const std::string& path, std::size_t max_jobs) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw StudyError(path + ": is a directory, not a study file");
-  const auto size = std::filesystem::file_size(path, ec);
-  if (!ec && size > kMaxStudyBytes)
-    throw StudyError(path + ": " + std::to_string(size) + " bytes; a study file may hold at most " + std::to_string(kMaxStudyBytes) +
-                     " bytes (a study of 100000 jobs takes a few kilobytes)");
   std::ifstream f(path, std::ios::binary);
   if (!f) throw StudyError(path + ": cannot read the study file");
   // At most one byte past the limit, whatever the file is (a pipe, /dev/zero).
