@@ -515,6 +515,13 @@ void World::set_skin(double skin) {
   prepared_ = false;
 }
 
+void World::set_dt_safety(double safety) {
+  if (!(safety > 0 && safety <= 1)) bad("dt_safety = " + fmt(safety) + " must be within (0, 1]");
+  def_.dt = 0;
+  def_.dt_safety = safety;
+  prepared_ = false;
+}
+
 void World::set_energy_guard(bool on) {
   if (on && !def_.check_energy && balance_started_) {
     // Start the balance afresh: whatever happened while it was off is not counted.

@@ -162,6 +162,9 @@ class World {
   // (density scaling: with gravity divided by the same factor, weights and every force stay
   // as they were while the critical step grows by sqrt(factor)). The step is chosen again.
   void scale_inertia(double factor, int first_body);
+  // The step from the next step on: safety x the critical step (0 < safety <= 1), replacing a
+  // step given in WorldDef::dt. Settling beds, whose motion nobody measures, may take long steps.
+  void set_dt_safety(double safety);
   // Verlet skin from the next step on, m (0 = 0.4 x the smallest disk radius, kept if set).
   void set_skin(double skin);
   // Turns the energy-growth guard off (e.g. while radii grow, which puts in elastic energy

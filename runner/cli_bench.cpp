@@ -253,7 +253,9 @@ void add_bench_command(CLI::App& app) {
       "Measure the engine's speed on settled dense beds (radius 0.25-1.0 mm, PAPER.md Table 2 contact\n"
       "parameters, gravity 9.81): element-steps per second, steps per second, bytes per element\n"
       "(arrays including contacts and history). Each bed is built once, saved, and every thread count\n"
-      "starts from the same bytes; the state hash after the run shows the results are identical.");
+      "starts from the same bytes; the state hash after the run shows the results are identical.\n"
+      "Disk beds are deposited and settled to rest before they are measured (on two threads about 40 s\n"
+      "for 10,000 disks, 6 min for 100,000); --export-bed keeps one to measure again with --bed.");
   cmd->add_option("--elements", opt->elements, "bed sizes in elements")->delimiter(',')->capture_default_str();
   cmd->add_option("--threads", opt->threads, "thread counts")->delimiter(',')->capture_default_str();
   cmd->add_option("--shape", opt->shape, "disk, clump (3-disk clumps) or both")

@@ -1,7 +1,12 @@
-// Dense packed beds for the benchmark and for scenes that need a quick packed box: random
-// placement at reduced size, radius expansion of the grain envelopes inside a closed box,
-// then each envelope becomes a grain (a disk or a 3-disk clump) and the bed relaxes under
-// gravity with the lid lifted. The walls are bodies 0-2 (floor, left, right) and 3 (lid).
+// Dense beds for the benchmark and for scenes that need a quick packed box.
+// - Disks: sequential deposition (each disk dropped and rolled into a resting place on the
+//   pile, no overlaps), then settled under gravity until at rest (PAPER.md §2.1 step 5
+//   criteria): a bed whose contact network stays put while a benchmark runs on it. Beds of
+//   more than 10,000 disks are copies of one settled tile side by side, settled again.
+// - 3-disk clumps: random placement at reduced size, radius expansion of the grain envelopes
+//   inside a closed box, then settle_steps steps under gravity with the lid lifted. These beds
+//   are not at rest: the growth leaves overlaps of a few per cent of a radius behind.
+// The walls are bodies 0-2 (floor, left, right), and for clumps 3 (the lid).
 #pragma once
 
 #include <cstdint>
@@ -18,11 +23,14 @@ struct DenseBedSpec {
   double rmin = 0.25e-3;      // m, grain (envelope) radius, uniform in [rmin, rmax]
   double rmax = 1.0e-3;       // m
   bool clumps = false;        // 3-disk clumps instead of single disks
-  double aspect = 4.0;        // bed width / height
-  double packing = 0.83;      // area fraction the grain envelopes grow to
+  double aspect = 4.0;        // bed width / height (of each tile, for disks: see make_dense_bed)
+  double packing = 0.83;      // area fraction the grain envelopes grow to (disks: that sets the width)
   std::uint64_t seed = 1;
-  int growth_steps = 2000;
-  int settle_steps = 3000;
+  int growth_steps = 2000;    // clumps: steps of radius expansion
+  // Disks: the most steps each of the two settling phases may take (see make_dense_bed).
+  // Clumps: the steps they settle for. A bed asked for in fewer steps than it needs is not
+  // at rest, which determinism tests that only need a contact network may accept.
+  int settle_steps = 200000;
   double gravity = 9.81;      // m/s^2
   MaterialDef material;       // defaults to PAPER.md Table 2
   bool table2 = true;         // use table2_material() instead of material

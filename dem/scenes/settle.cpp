@@ -53,7 +53,7 @@ SettleResult settle(World& w, const SettleCriteria& c, const std::function<void(
     throw std::invalid_argument("settle: kinetic_ratio and unbalanced_ratio must be > 0, check_every >= 1, local_damping within [0, 1)");
   SettleResult r;
   double ke_prev = 0, ke_peak = 0;
-  bool damping_on = false;
+  bool damping_on = c.damp_from_start;
   const auto ke_now = [&] { return w.energy().kinetic_translational + w.energy().kinetic_rotational; };
   while (r.steps < c.max_steps) {
     if (before_step) before_step(w, r.steps);

@@ -24,6 +24,9 @@ struct SettleCriteria {
   // alone reached the criteria first; the two together stall at an unbalanced ratio of 1 %.
   double local_damping = 0.7;
   bool kinetic_damping = false;
+  // Damp from the first step: for a bed already collapsed, whose kinetic energy may never fall
+  // to a tenth of the highest it is seen at.
+  bool damp_from_start = false;
 };
 
 struct SettleResult {

@@ -10,6 +10,7 @@
 
 #include "dem/random.hpp"
 #include "dem/scenes/packing.hpp"
+#include "dem/scenes/settle.hpp"
 #include "dem/scenes/validation.hpp"
 #include "dem/world.hpp"
 #include "runner/tbb_executor.hpp"
@@ -64,7 +65,7 @@ TEST(World, DisksOnlyBedIsBitIdenticalAcrossThreads) {
   std::uint64_t reference = 0;
   for (int threads : {1, 2, 4}) {
     World w = World::load(bed);
-    ASSERT_EQ(w.body_count(), 5004);
+    ASSERT_EQ(w.body_count(), 5003);  // the disks and three walls
     runner::TbbExecutor ex(threads);
     w.set_executor(&ex);
     ASSERT_TRUE(w.run(10000).ok()) << w.status().message;
@@ -405,6 +406,28 @@ TEST(World, ServoWallHoldsItsTargetForce) {
   w.set_servo(lid, ServoDef{.axis = 1, .target = 5.0, .gain = -2e-4, .max_speed = 0.05});
   ASSERT_TRUE(w.run(40000).ok()) << w.status().message;
   EXPECT_NEAR(w.body_fy()[lid], 5.0, 0.01);
+}
+
+// The benchmark's disk bed is at rest when it is handed over, with the overlaps its weight
+// makes and no more (a bed grown by radius expansion kept overlaps of a few per cent of a
+// radius, and expanded through every run on it), and it stays put while it runs.
+TEST(DenseBed, DisksAreSettledAndStayPut) {
+  scenes::DenseBedSpec spec;
+  spec.elements = 2000;
+  World w = scenes::make_dense_bed(spec);
+  ASSERT_EQ(w.element_count(), 2000);
+  EXPECT_LT(scenes::kinetic_ratio(w), 1e-4);
+  EXPECT_LT(scenes::unbalanced_force_ratio(w), 1e-2);
+  // Weight alone: a column of ~25 grains of 3.5 g/m on kn = 5e7 N/m overlaps ~2e-8 m at its
+  // foot, 1e-4 of the smallest radius; 1e-3 leaves room for force chains.
+  const double touching = static_cast<double>(w.counters().touching) / w.element_count();
+  EXPECT_GT(touching, 1.5);  // a contact network (a settled bed of disks: 1.75)
+  EXPECT_LT(w.counters().max_overlap_ratio, 1e-3);
+  const std::int64_t rebuilds = w.counters().rebuilds;
+  ASSERT_TRUE(w.run(5000).ok());
+  EXPECT_NEAR(static_cast<double>(w.counters().touching) / w.element_count(), touching, 0.02 * touching);
+  EXPECT_LE(w.counters().rebuilds - rebuilds, 5);  // the old bed rebuilt every 66 steps
+  EXPECT_LT(scenes::kinetic_ratio(w), 1e-3);
 }
 
 // A bed written out disk by disk and read back (what `bench --export-bed` and `--bed` do) is
