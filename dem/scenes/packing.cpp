@@ -235,6 +235,7 @@ void settle_pile(World& bed, std::int64_t max_steps) {
 // cores; ten settled tiles of 10,000 settle again in 5 minutes), so a bed of more than kTileDisks is copies of one settled tile side by side, the
 // last giving up its highest disks to make the count, settled once more where they meet.
 constexpr int kTileDisks = 10000;
+constexpr int kClumpSettleSteps = 3000;  // clump beds settle this long at most (they do not come to rest)
 
 World deposited_bed(const DenseBedSpec& spec, const GivenBedSpec& given, Random& rng, Executor* ex) {
   const int tiles = (spec.elements + kTileDisks - 1) / kTileDisks;
@@ -366,7 +367,8 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   for (int s = 0; s < 200 && w.status().ok(); ++s) w.step();
   w.set_velocity(lid, 0, 0, 0);
   w.set_energy_guard(true);
-  if (!w.run(spec.settle_steps).ok()) throw std::runtime_error("dense bed: settling stopped: " + w.status().message);
+  if (!w.run(std::min(spec.settle_steps, kClumpSettleSteps)).ok())
+    throw std::runtime_error("dense bed: settling stopped: " + w.status().message);
   return w;
 }
 

@@ -81,6 +81,7 @@ TEST(World, EveryInstructionSetGivesTheSameBits) {
     scenes::DenseBedSpec spec;
     spec.elements = 3000;
     spec.clumps = clumps;
+    spec.settle_steps = 3000;  // a collapsing pile is a contact network too, and is built in seconds
     const std::vector<std::uint8_t> bed = scenes::make_dense_bed(spec).save();
     std::uint64_t reference = 0;
     int compared = 0;
