@@ -154,7 +154,19 @@ class Deposition {
         const double along = right ? t - angle : angle - t;
         if (along > 1e-9 && along < reach) reach = along, hit = what;
       };
-      if (A.y - R < r) consider(std::asin(std::clamp((r - A.y) / R, -1.0, 1.0)) * (right ? 1.0 : -1.0) + (right ? 0.0 : M_PI), -2);
+      // The same angle on the turn the roll moves through: the turn below t going right, above
+      // t going left.
+      const auto on_the_way = [&](double u) {
+        if (right) {
+          while (u > t + 1e-9) u -= 2 * M_PI;
+          while (u < t - 2 * M_PI + 1e-9) u += 2 * M_PI;
+        } else {
+          while (u < t - 1e-9) u += 2 * M_PI;
+          while (u > t + 2 * M_PI - 1e-9) u -= 2 * M_PI;
+        }
+        return u;
+      };
+      if (A.y < r) consider(std::asin(std::clamp((r - A.y) / R, -1.0, 1.0)) * (right ? 1.0 : -1.0) + (right ? 0.0 : M_PI), -2);
       const double wall = right ? width_ - r : r;
       if (std::abs(wall - A.x) < R) {
         const double c = std::acos(std::clamp((wall - A.x) / R, -1.0, 1.0));  // in [0, pi]
@@ -171,19 +183,7 @@ class Deposition {
             const double S = B.r + r, dx = B.x - A.x, dy = B.y - A.y, d = std::hypot(dx, dy);
             if (d >= R + S || d <= std::abs(R - S)) continue;
             const double base = std::atan2(dy, dx), half = std::acos(std::clamp((R * R + d * d - S * S) / (2 * R * d), -1.0, 1.0));
-            for (double angle : {base + half, base - half}) {
-              // The same angle in the branch the roll moves through: (-pi/2, pi/2] going right,
-              // [pi/2, 3pi/2) going left.
-              double u = angle;
-              while (u > t + 1e-9) u -= 2 * M_PI;
-              while (u < t - 2 * M_PI + 1e-9) u += 2 * M_PI;
-              if (!right) {
-                u = angle;
-                while (u < t - 1e-9) u += 2 * M_PI;
-                while (u > t + 2 * M_PI - 1e-9) u -= 2 * M_PI;
-              }
-              consider(u, q);
-            }
+            for (double angle : {base + half, base - half}) consider(on_the_way(angle), q);
           }
       const double angle = right ? t - reach : t + reach;
       x = A.x + R * std::cos(angle), y = A.y + R * std::sin(angle);
@@ -230,10 +230,11 @@ void settle_pile(World& bed, std::int64_t max_steps) {
   settle(bed, rest);
 }
 
-// Disks deposited in the order drawn and settled. Settling takes longer the taller the pile
-// (a pile of 100,000 disks four times as wide as high had not settled after 22 minutes on two
-// cores; ten settled tiles of 10,000 settle again in 5 minutes), so a bed of more than kTileDisks is copies of one settled tile side by side, the
-// last giving up its highest disks to make the count, settled once more where they meet.
+// Disks deposited in the order drawn and settled. Settling takes longer the taller the pile (a
+// pile of 100,000 disks four times as wide as high had not settled after 22 minutes on two
+// cores; ten settled tiles of 10,000 settle again in 5 minutes), so a bed of more than
+// kTileDisks is copies of one settled tile side by side, the last giving up its highest disks
+// to make the count, settled once more where they meet.
 constexpr int kTileDisks = 10000;
 constexpr int kClumpSettleSteps = 3000;  // clump beds settle this long at most (they do not come to rest)
 
