@@ -28,8 +28,8 @@ struct DenseBedSpec {
   std::uint64_t seed = 1;
   int growth_steps = 2000;    // clumps: steps of radius expansion
   // Disks: the most steps each of the two settling phases may take (see make_dense_bed).
-  // Clumps: the steps they settle for, at most 3,000. A bed asked for in fewer steps than it needs is not
-  // at rest, which determinism tests that only need a contact network may accept.
+  // Clumps: the steps they settle for, at most 3,000. A bed given fewer steps than it needs
+  // is not at rest, which determinism tests that only need a contact network may accept.
   int settle_steps = 200000;
   double gravity = 9.81;      // m/s^2
   MaterialDef material;       // defaults to PAPER.md Table 2
