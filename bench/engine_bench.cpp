@@ -36,7 +36,7 @@ void BM_Step(benchmark::State& state) {
   }
   state.counters["element_steps_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()) * w.element_count(), benchmark::Counter::kIsRate);
-  state.counters["bytes_per_element"] = static_cast<double>(w.bytes_allocated()) / w.element_count();
+  state.counters["bytes_per_element"] = static_cast<double>(w.memory_bytes()) / w.element_count();
 }
 
 }  // namespace

@@ -172,6 +172,8 @@ void World::rebuild() {
     }
   }
   n_dd_ = n_dd;
+  for (auto* v : {&old_a_, &old_b_}) std::vector<std::uint32_t>().swap(*v);
+  for (auto* v : {&old_spring_, &old_roll_}) std::vector<double>().swap(*v);
 
   fit_keep(ct_pair_, n);
   fit_keep(ct_sqrt_meff_, n);

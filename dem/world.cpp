@@ -931,25 +931,4 @@ void World::reduce_second_half(double& fixed_work, bool& finite_ok) {
   }
 }
 
-std::size_t World::bytes_allocated() const {
-  std::size_t n = 0;
-  auto add = [&n](const auto& v) { n += v.capacity() * sizeof(v[0]); };
-  for (const auto* v : {&bx_, &by_, &ba_, &bvx_, &bvy_, &bw_, &bfx_, &bfy_, &btq_, &bm_, &bi_, &binv_m_, &binv_i_, &bex_,
-                        &bey_, &ex_x_, &ex_y_, &ex_r_, &ex_lx_, &ex_ly_, &ex_xref_, &ex_yref_, &cp_lax_, &cp_lay_,
-                        &cp_lbx_, &cp_lby_, &cp_ax_, &cp_ay_, &cp_bx_, &cp_by_, &cp_refx_, &cp_refy_, &cp_r_,
-                        &ct_sqrt_meff_, &ct_spring_, &ct_roll_,
-                        &old_spring_, &old_roll_})
-    add(*v);
-  for (const auto* v : {&belem_, &bcap_, &ex_body_, &cp_body_, &ct_a_, &ct_b_, &bref_begin_, &bref_, &old_a_,
-                        &old_b_, &count_, &cell_start_, &cell_items_})
-    add(*v);
-  add(bfix_);
-  add(ex_mat_);
-  add(cp_mat_);
-  add(ct_pair_);
-  add(ct_out_);
-  n += servos_.capacity() * sizeof(servos_[0]) + partial_.capacity() * sizeof(Partial);
-  return n;
-}
-
 }  // namespace dem

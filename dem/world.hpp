@@ -233,8 +233,6 @@ class World {
   std::vector<std::pair<int, int>> neighbour_pairs() const;
   // The same pairs found by an O(N^2) scan, for tests of the grid.
   std::vector<std::pair<int, int>> brute_force_pairs() const;
-  // Bytes held by the engine's arrays (capacity), for the memory figure.
-  std::size_t bytes_allocated() const;
 
   // Checkpoint: the full state to bytes and back; a world loaded from a checkpoint steps to
   // the same bits as the one that wrote it.
@@ -319,7 +317,10 @@ class World {
   std::size_t n_dd_ = 0;
   // Body gather lists: for body b, refs (contact << 1 | side) in [bref_begin_[b], bref_begin_[b+1]).
   std::vector<std::uint32_t> bref_begin_, bref_;
-  // Rebuild scratch kept between rebuilds so the step does not allocate.
+  // Rebuild scratch. The old list (old_*) lives only through the history merge, then is
+  // released: it would hold 16 bytes per contact between rebuilds, a sixth of the world. The
+  // next rebuild allocates the new list once (a rebuild is hundreds of steps apart on a bed
+  // at rest); the steps between allocate nothing.
   std::vector<std::uint32_t> old_a_, old_b_, count_;
   std::vector<double> old_spring_, old_roll_;
   std::vector<std::uint32_t> cell_start_, cell_items_;

@@ -198,7 +198,7 @@ void run_bench(const BenchOptions& opt) {
       r.seconds = sec;
       r.element_steps_per_s = static_cast<double>(steps) * r.elements / sec;
       r.steps_per_s = static_cast<double>(steps) / sec;
-      r.bytes_per_element = static_cast<double>(w.bytes_allocated()) / r.elements;
+      r.bytes_per_element = static_cast<double>(w.memory_bytes()) / r.elements;
       r.contacts_per_element = static_cast<double>(w.counters().touching) / r.elements;
       r.rebuilds = w.counters().rebuilds - rebuilds0;
       char h[24];

@@ -430,6 +430,11 @@ TEST(DenseBed, DisksAreSettledAndStayPut) {
   EXPECT_NEAR(static_cast<double>(w.counters().touching) / w.element_count(), touching, 0.02 * touching);
   EXPECT_LE(w.counters().rebuilds - rebuilds, 5);  // the old bed rebuilt every 66 steps
   EXPECT_LT(scenes::kinetic_ratio(w), 1e-3);
+  // Issue 2's memory budget, with the contact list and its history: 400 bytes per element.
+  // The old list of a rebuild is released after its history is merged (it held 16 bytes per
+  // contact more, 394 bytes per element in all); measured here: 354.
+  const double bytes = static_cast<double>(w.memory_bytes()) / w.element_count();
+  EXPECT_LT(bytes, 400);
 }
 
 // A bed written out disk by disk and read back (what `bench --export-bed` and `--bed` do) is
