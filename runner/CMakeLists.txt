@@ -4,6 +4,7 @@ add_library(regolith_study STATIC
   wheel_job.cpp
   fidelity.cpp
   scene_options.cpp
+  bed_csv.cpp
 )
 target_include_directories(regolith_study PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(regolith_study PRIVATE ${XXHASH_INCLUDE_DIR})

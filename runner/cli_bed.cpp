@@ -55,10 +55,16 @@ void run_bed(const BedCommand& c) {
   } else {
     std::printf("bed %s\n", bed.key.c_str());
     std::printf("  grains              %d (%d elements)\n", s.grains, s.elements);
-    std::printf("  surface height      %.4f m (bin filled to %.4f m before settling)\n", s.surface_y, spec.depth);
+    if (spec.given)
+      std::printf("  surface height      %.4f m (the given grains reached %.4f m)\n", s.surface_y, spec.depth);
+    else
+      std::printf("  surface height      %.4f m (bin filled to %.4f m before settling)\n", s.surface_y, spec.depth);
     std::printf("  packing fraction    %.3f\n", s.packing_fraction);
     std::printf("  coordination        %.2f contacts per grain\n", s.coordination);
-    std::printf("  GSD match           KS distance %.4f (mass-weighted)\n", s.gsd_ks);
+    if (spec.given)
+      std::printf("  bin                 %.4f m long (the given grains' bounding box), GSD from the grains\n", spec.length);
+    else
+      std::printf("  GSD match           KS distance %.4f (mass-weighted)\n", s.gsd_ks);
     std::printf("  time step           %.3e s\n", s.dt);
     std::printf("  settled             %s after %lld packing + %lld settling steps (kinetic ratio %.2e, unbalanced %.2e)\n",
                 s.settled ? "yes" : "NO", static_cast<long long>(s.pack_steps), static_cast<long long>(s.settle_steps),
@@ -86,6 +92,19 @@ void add_bed_command(CLI::App& app) {
       "fraction, coordination number, GSD match and cost; --out saves the bed.\n\n" +
           shapes_help());
   add_bed_options(cmd, c->bed);
+  add_bed_csv_option(cmd, c->bed);
+  // `regolith bed import FILE.csv [options]`: the same as --bed-csv FILE.csv, by its name.
+  CLI::App* import = cmd->add_subcommand(
+      "import",
+      "Settle a bed of given disks (another code's, or regolith bench --export-bed's) and report it as\n"
+      "regolith bed does; --out saves it. The same as regolith bed --bed-csv FILE. The floor and side walls\n"
+      "go at the disks' bounding box (moved to start at 0, 0); the GSD is the grains' own. The options are\n"
+      "regolith bed's (see its --help): the contact law (--kn --ks --friction --damping --wall-friction),\n"
+      "--density, --mass-model, --gravity, the settling criteria, --dt-safety, --threads, --out, --format.\n"
+      "  regolith bed import lammps_bed.csv --out lammps.bed\n"
+      "  regolith wheel --bed-csv lammps_bed.csv --travel 0.05    (a wheel test on it; the bin must be long enough)");
+  import->add_option("file", c->bed.bed_csv, "CSV of x,y,radius[,body] in m")->required();
+  import->fallthrough();
   cmd->add_option("--gravity", c->gravity, "gravity while the bed forms, m/s^2 (Earth 9.81, Moon 1.63)")->capture_default_str();
   cmd->add_option("--threads", c->threads, "worker threads (0 = all cores)")->capture_default_str();
   cmd->add_option("--out", c->out, "save the settled bed to this file");

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "dem/scenes/wheel.hpp"
+#include "dem/text.hpp"
 #include "runner/cli.hpp"
 #include "runner/files.hpp"
 #include "runner/fidelity.hpp"
@@ -49,6 +50,10 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
   if (!quiet)
     std::fprintf(stderr, "bed: %.3f m long (the test needs %.3f m: the wheel's outer diameter %.3f m on each side of %.3f m of travel), %.3f m deep\n",
                  bs.length, dem::scenes::required_bed_length(t), 2 * t.wheel.outer_radius(), t.travel, bs.depth);
+  if (bs.given && bs.length < dem::scenes::required_bed_length(t) * (1 - 1e-9))
+    throw std::invalid_argument("--bed-csv " + c.in.bed.bed_csv + ": the bed is " + dem::num(bs.length) + " m long; this test needs " +
+                                dem::num(dem::scenes::required_bed_length(t)) + " m (the wheel's outer diameter on each side of the travel): " +
+                                "shorten --travel, or give a longer bed");
   TbbExecutor ex(c.threads > 0 ? c.threads : default_threads());
   Progress progress(!quiet);
   bool from_cache = false;
@@ -237,6 +242,7 @@ void add_wheel_command(CLI::App& app) {
   cmd->add_option("--coulomb-cutoff", c->in.coulomb_cutoff, "cutoff of the repulsion, m (0 = three largest grain diameters)")
       ->capture_default_str();
   add_bed_options(cmd, c->in.bed, false);
+  add_bed_csv_option(cmd, c->in.bed);
   cmd->add_option("--threads", c->threads, "worker threads (0 = all cores)")->capture_default_str();
   cmd->add_option("--bed-cache", c->bed_cache, "folder of settled beds by key (default $REGOLITH_CACHE/beds or ~/.cache/regolith/beds)");
   cmd->add_flag("--no-bed-cache", c->no_bed_cache, "always build the bed, and do not store it");

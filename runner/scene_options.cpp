@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "runner/bed_csv.hpp"
 #include "runner/text.hpp"
 
 namespace runner {
@@ -95,6 +96,14 @@ void add_bed_options(CLI::App* cmd, BedOptions& o, bool with_geometry) {
   cmd->add_option("--seed", o.seed, "seed of the bed")->capture_default_str();
 }
 
+CLI::Option* add_bed_csv_option(CLI::App* cmd, BedOptions& o) {
+  return cmd->add_option("--bed-csv", o.bed_csv,
+                         "settle these disks as the bed instead of building one: CSV of x,y,radius[,body] in m (another code's\n"
+                         "bed, or regolith bench --export-bed's; disks sharing a body id are one clump). The floor and the side\n"
+                         "walls go at its bounding box, which sets the bin's length and depth; its grains set the GSD. --length,\n"
+                         "--depth, --gsd, --shapes, --shape-model, --size-scale, grading and --seed are then not used");
+}
+
 dem::scenes::BedSpec bed_spec(const BedOptions& o, double gravity) {
   dem::scenes::BedSpec s;
   s.length = o.length;
@@ -135,6 +144,7 @@ dem::scenes::BedSpec bed_spec(const BedOptions& o, double gravity) {
   s.settle.max_steps = o.max_settle_steps;
   s.seed = o.seed;
   dem::scenes::validate(s);
+  if (!o.bed_csv.empty()) s = dem::scenes::given_bed_spec(read_bed_csv(o.bed_csv, "--bed-csv"), s);
   return s;
 }
 

@@ -28,11 +28,16 @@ struct BedOptions {
   double dt_safety = 0.2;  // dt = this x the critical step
   long long max_settle_steps = 0;  // 0 = twenty fall times through the depth
   unsigned long long seed = 1;
+  std::string bed_csv;  // a bed of given disks instead (see add_bed_csv_option)
 };
 
 // Registers the options on cmd. with_geometry = false leaves out length (a scene that sizes
 // the bed itself).
 void add_bed_options(CLI::App* cmd, BedOptions& o, bool with_geometry = true);
+
+// --bed-csv FILE: settle the disks of FILE (x,y,radius[,body] in m) as the bed instead of
+// drawing and packing one; its bounding box sets the bin and its grains the GSD.
+CLI::Option* add_bed_csv_option(CLI::App* cmd, BedOptions& o);
 
 // Throws std::invalid_argument naming the option and what it allows.
 dem::scenes::BedSpec bed_spec(const BedOptions& o, double gravity);

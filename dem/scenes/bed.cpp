@@ -340,6 +340,13 @@ std::string bed_canonical(const BedSpec& s) {
     o << ";charge=" << s.charge.scale << ':' << s.charge.field << ':' << s.charge.subsolar_angle_deg << ':' << s.charge.photon_ev
       << ':' << s.charge.work_function_ev << ':' << s.charge.coulomb << ':' << s.charge.debye_length << ':' << s.charge.cutoff;
   o << ";dt_safety=" << s.dt_safety << ";seed=" << s.seed;
+  if (s.given) {
+    // The given grains themselves, to the bit, in their order.
+    std::uint64_t h = fnv1a64({});
+    for (const GivenDisk& d : *s.given)
+      h = fnv1a64({reinterpret_cast<const std::uint8_t*>(&d), sizeof d}, h);
+    o << ";given=" << s.given->size() << ':' << std::hex << h << std::dec;
+  }
   // Beds whose packing step differed from their dt_safety before the packing got its own
   // step are new beds: their key changes; beds at the default step are the same to the bit.
   if (s.dt_safety != kPackDtSafety) o << ";pack_dt_safety=" << kPackDtSafety;
@@ -388,27 +395,18 @@ double surface_height(const World& w, int first_body, double x0, double x1, doub
   return n > 0 ? sum / n : 0.0;
 }
 
-Bed generate_bed(const BedSpec& spec, Executor* ex, const BedProgress& progress) {
-  validate(spec);
-  std::vector<ShapeTemplate> shapes = spec.shape_model == ShapeModel::clump ? spec.shapes : std::vector<ShapeTemplate>{disk_shape()};
-  std::vector<ShapeFigures> figs;
-  for (const ShapeTemplate& t : shapes) figs.push_back(shape_figures(t));
-  Random rng(spec.seed);
-  const double f0 = std::sqrt(0.4 / spec.pack_fraction);
-  std::vector<Seed> g = draw_grains(spec, figs, f0, rng);
-  Bed bed;
-  bed.key = bed_key(spec);
-  double packed = spec.depth;  // the lid's final height, m
-  bed.stats.pack_steps = pack(spec, g, f0, ex, progress, packed);
+namespace {
 
-  // Steps 4-5: each envelope becomes a grain of its template (centre disk R0 and angular
-  // disks inside the envelope), under the real parameters and gravity, with the lid gone.
+// Steps 4-5 for grains in place (bodies in Morton order, union area `grain_area`): the bin's
+// floor and side walls up to `top`, the real parameters and gravity, and settling. Fills the
+// bed's stats but the GSD match; surface heights are taken over columns of width `column`.
+World settle_in_bin(const BedSpec& spec, double top, const std::vector<BodyDef>& grains, double grain_area, double column,
+                    Executor* ex, const BedProgress& progress, BedStats& st) {
   MaterialTable mats;
   mats.add(spec.grain);
   mats.add(spec.wall);
   WorldDef def;
   const double margin = domain_margin(spec);
-  const double top = packed + spec.headroom;
   def.xmin = -margin, def.xmax = spec.length + margin, def.ymin = -margin, def.ymax = top + margin;
   def.gx = 0;
   def.gy = -spec.gravity;
@@ -419,14 +417,8 @@ Bed generate_bed(const BedSpec& spec, Executor* ex, const BedProgress& progress)
   w.add_wall(0, 0, spec.length, 0, 1);
   w.add_wall(0, 0, 0, top, 1);
   w.add_wall(spec.length, 0, spec.length, top, 1);
-  double env_max = 0;
-  for (const Seed& s : g) env_max = std::max(env_max, s.envelope);
   int elements = 0;
-  const std::vector<std::size_t> order = morton_order(g, 2 * env_max);  // body kFirstGrain + q is grain order[q]
-  for (std::size_t k : order) {
-    const Seed& s = g[k];
-    BodyDef b;
-    for (const Disk& d : shape_disks(shapes[s.shape], s.envelope, s.x, s.y, s.angle)) b.disks.push_back({d.x, d.y, d.r, 0});
+  for (const BodyDef& b : grains) {
     elements += static_cast<int>(b.disks.size());
     w.add_body(b);
   }
@@ -434,8 +426,8 @@ Bed generate_bed(const BedSpec& spec, Executor* ex, const BedProgress& progress)
   if (spec.charge.enabled()) {
     charge.emplace(w, Bed::kFirstGrain, spec.charge, spec.grain.density);
     charge->apply(w);
-    bed.stats.charge_ratio_max = charge->ratio_max(spec.gravity);
-    bed.stats.charge_ratio_mean = charge->ratio_mean(spec.gravity);
+    st.charge_ratio_max = charge->ratio_max(spec.gravity);
+    st.charge_ratio_mean = charge->ratio_mean(spec.gravity);
   }
   std::function<void(World&, std::int64_t)> follow;
   if (charge && charge->moves_with_grains())
@@ -460,21 +452,124 @@ Bed generate_bed(const BedSpec& spec, Executor* ex, const BedProgress& progress)
                              (spec.charge.coulomb ? ", the grains' mutual repulsion included" : "") + "); lower charge_scale (now " +
                              num(spec.charge.scale) + ")");
   }
-  const std::int64_t total = r.steps;
-
-  BedStats& st = bed.stats;
-  st.grains = static_cast<int>(g.size());
+  st.grains = static_cast<int>(grains.size());
   st.elements = elements;
-  st.settle_steps = total;
+  st.settle_steps = r.steps;
   st.settled = r.settled;
   st.kinetic_ratio = r.kinetic_ratio;
   st.unbalanced_ratio = r.unbalanced_ratio;
   st.dt = w.dt();
-  st.surface_y = surface_height(w, Bed::kFirstGrain, 0, spec.length, 2 * env_max);
-  double area = 0;
-  for (const Seed& s : g) area += s.area;
-  st.packing_fraction = st.surface_y > 0 ? area / (spec.length * st.surface_y) : 0.0;
+  st.surface_y = surface_height(w, Bed::kFirstGrain, 0, spec.length, column);
+  st.packing_fraction = st.surface_y > 0 ? grain_area / (spec.length * st.surface_y) : 0.0;
   st.coordination = coordination(w, Bed::kFirstGrain);
+  return w;
+}
+
+// A bed of given grains (spec.given, placed by given_bed_spec): settled in the bin as it is.
+Bed settle_given(const BedSpec& spec, Executor* ex, const BedProgress& progress) {
+  std::vector<BodyDef> grains = bodies_of(*spec.given);
+  std::vector<double> dia, area;
+  double rmax = 0, total = 0;
+  for (const BodyDef& b : grains) {
+    std::vector<Disk> d;
+    for (const DiskDef& e : b.disks) {
+      d.push_back({e.x, e.y, e.r});
+      rmax = std::max(rmax, e.r);
+    }
+    area.push_back(union_area_moments(d).area);
+    dia.push_back(2 * std::sqrt(area.back() / std::numbers::pi));
+    total += area.back();
+  }
+  std::vector<std::uint64_t> key(grains.size());
+  for (std::size_t k = 0; k < grains.size(); ++k)
+    key[k] = morton_key(static_cast<std::uint32_t>(std::max(0.0, grains[k].disks[0].x) / (2 * rmax)),
+                        static_cast<std::uint32_t>(std::max(0.0, grains[k].disks[0].y) / (2 * rmax)));
+  std::vector<std::size_t> order(grains.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
+  std::vector<BodyDef> placed;
+  for (std::size_t k : order) placed.push_back(std::move(grains[k]));
+  Bed bed;
+  bed.key = bed_key(spec);
+  const double column = *std::max_element(dia.begin(), dia.end());  // the largest grain
+  const World w = settle_in_bin(spec, spec.depth + spec.headroom, placed, total, column, ex, progress, bed.stats);
+  const auto bm = w.body_mass();
+  std::vector<double> d_sorted, mass;
+  for (std::size_t q = 0; q < order.size(); ++q) {
+    d_sorted.push_back(dia[order[q]]);
+    mass.push_back(bm[q + Bed::kFirstGrain]);
+  }
+  bed.stats.gsd_ks = ks_distance(spec.gsd, d_sorted, mass);
+  bed.world = w.save();
+  return bed;
+}
+
+}  // namespace
+
+BedSpec given_bed_spec(std::vector<GivenDisk> disks, BedSpec base) {
+  const DiskBox box = bounding_box(disks);
+  for (GivenDisk& d : disks) d.x -= box.x0, d.y -= box.y0;
+  base.length = box.x1 - box.x0;
+  base.depth = box.y1 - box.y0;
+  // The grains' equivalent diameters by mass, every 5 %: the wheel takes its d50 from here.
+  const std::vector<BodyDef> grains = bodies_of(disks);
+  std::vector<std::pair<double, double>> dm;  // diameter, mass share
+  double total = 0;
+  bool clumps = false;
+  for (const BodyDef& b : grains) {
+    std::vector<Disk> d;
+    for (const DiskDef& e : b.disks) d.push_back({e.x, e.y, e.r});
+    clumps |= d.size() > 1;
+    const double a = union_area_moments(d).area;
+    const double m = union_mass_properties(d, base.grain.density, base.mass_model).mass;
+    dm.push_back({2 * std::sqrt(a / std::numbers::pi), m});
+    total += m;
+  }
+  std::sort(dm.begin(), dm.end());
+  std::vector<GsdPoint> pts{{dm.front().first * (1 - 1e-9), 0}};  // 0 % just below the smallest grain
+  double passing = 0;
+  std::size_t k = 0;
+  for (int step = 1; step <= 20; ++step) {
+    const double p = 5.0 * step;
+    while (k + 1 < dm.size() && 100 * (passing + dm[k].second) / total < p) passing += dm[k++].second;
+    const double d = step == 20 ? dm.back().first : dm[k].first;
+    if (d > pts.back().diameter) pts.push_back({d, p});
+    else pts.back().passing = p;  // the same diameter reaches further up the curve
+  }
+  pts.back().passing = 100;
+  base.gsd = Gsd(pts);
+  base.size_scale = base.grading_surface = base.grading_bottom = 1;
+  base.shape_model = clumps ? ShapeModel::clump : ShapeModel::disk;
+  base.given = std::make_shared<const std::vector<GivenDisk>>(std::move(disks));
+  return base;
+}
+
+Bed generate_bed(const BedSpec& spec, Executor* ex, const BedProgress& progress) {
+  validate(spec);
+  if (spec.given) return settle_given(spec, ex, progress);
+  std::vector<ShapeTemplate> shapes = spec.shape_model == ShapeModel::clump ? spec.shapes : std::vector<ShapeTemplate>{disk_shape()};
+  std::vector<ShapeFigures> figs;
+  for (const ShapeTemplate& t : shapes) figs.push_back(shape_figures(t));
+  Random rng(spec.seed);
+  const double f0 = std::sqrt(0.4 / spec.pack_fraction);
+  std::vector<Seed> g = draw_grains(spec, figs, f0, rng);
+  Bed bed;
+  bed.key = bed_key(spec);
+  double packed = spec.depth;  // the lid's final height, m
+  bed.stats.pack_steps = pack(spec, g, f0, ex, progress, packed);
+
+  // Steps 4-5: each envelope becomes a grain of its template (centre disk R0 and angular
+  // disks inside the envelope), under the real parameters and gravity, with the lid gone.
+  double env_max = 0, area = 0;
+  for (const Seed& s : g) env_max = std::max(env_max, s.envelope), area += s.area;
+  const std::vector<std::size_t> order = morton_order(g, 2 * env_max);  // body kFirstGrain + q is grain order[q]
+  std::vector<BodyDef> grains;
+  for (std::size_t k : order) {
+    const Seed& s = g[k];
+    BodyDef& b = grains.emplace_back();
+    for (const Disk& d : shape_disks(shapes[s.shape], s.envelope, s.x, s.y, s.angle)) b.disks.push_back({d.x, d.y, d.r, 0});
+  }
+  const World w = settle_in_bin(spec, packed + spec.headroom, grains, area, 2 * env_max, ex, progress, bed.stats);
   // GSD match on the sizes before grading: diameter and mass divided by the multiplier
   // (mass by its k-th power), so a graded bed is checked against the curve it was drawn from.
   const int k_mass = spec.mass_model == MassModel::sphere ? 3 : 2;
@@ -485,7 +580,7 @@ Bed generate_bed(const BedSpec& spec, Executor* ex, const BedProgress& progress)
     dia.push_back(s.diameter / s.grading / spec.size_scale);
     mass.push_back(bm[q + Bed::kFirstGrain] / std::pow(s.grading, k_mass));
   }
-  st.gsd_ks = ks_distance(spec.gsd, dia, mass);
+  bed.stats.gsd_ks = ks_distance(spec.gsd, dia, mass);
   bed.world = w.save();
   return bed;
 }

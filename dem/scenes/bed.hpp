@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "dem/executor.hpp"
 #include "dem/material.hpp"
 #include "dem/scenes/grains.hpp"
+#include "dem/scenes/packing.hpp"
 #include "dem/scenes/settle.hpp"
 #include "dem/world.hpp"
 
@@ -48,6 +50,10 @@ struct BedSpec {
   SettleCriteria settle = unlimited_settle();  // max_steps 0 = settle_budget()
   double dt_safety = 0.2;
   std::uint64_t seed = 1;
+  // A bed of given grains (another code's, or the disks of `regolith bench --export-bed`):
+  // when set, generate_bed settles these in the bin instead of drawing and packing new ones.
+  // Set it with given_bed_spec(), which also sizes the bin and the GSD from them.
+  std::shared_ptr<const std::vector<GivenDisk>> given;
 
   static MaterialDef default_grain();  // PAPER.md Table 2
   static SettleCriteria unlimited_settle() {
@@ -98,6 +104,14 @@ struct Bed {
   // Throws std::runtime_error when the bytes are not a bed.
   static Bed load(std::span<const std::uint8_t> bytes);
 };
+
+// The spec of a bed of given disks (x, y, radius in m; disks sharing a body id are one rigid
+// clump): the grains are moved so that their bounding box starts at (0, 0), where the floor
+// and the left wall go; the right wall stands at the box's right side. length and depth become
+// the box's; gsd the grains' own (equivalent diameters by mass, 5 % steps); shape_model clump
+// if any grain has more than one disk. The rest (materials, mass model, gravity, headroom,
+// settling, dt_safety) is base's. Throws std::invalid_argument naming a bad disk.
+BedSpec given_bed_spec(std::vector<GivenDisk> disks, BedSpec base);
 
 // progress(phase, fraction done) is called now and then ("pack", "settle").
 using BedProgress = std::function<void(const char* phase, double fraction)>;

@@ -29,9 +29,7 @@ MaterialTable grain_and_wall(const MaterialDef& grain) {
 
 // The box a bed stands in: walls along its floor (y0) and sides (x0, x1), the sides rising half
 // its height above its top (y1).
-struct Box {
-  double x0, y0, x1, y1;
-};
+using Box = DiskBox;
 
 // The grains of disks (bodies by id, Morton order) in a box of walls of the grains' material.
 World walled_bed(const std::vector<GivenDisk>& disks, const GivenBedSpec& spec, const Box& box, Executor* ex) {
@@ -52,21 +50,7 @@ World walled_bed(const std::vector<GivenDisk>& disks, const GivenBedSpec& spec, 
   w.add_wall(box.x0, box.y0, box.x1, box.y0, 1);
   w.add_wall(box.x0, box.y0, box.x0, box.y1 + 0.5 * height, 1);
   w.add_wall(box.x1, box.y0, box.x1, box.y1 + 0.5 * height, 1);
-  // Bodies: one per id (in the order ids first appear) or per disk without one.
-  std::vector<BodyDef> bodies;
-  std::map<std::int64_t, std::size_t> of_id;
-  for (const GivenDisk& d : disks) {
-    std::size_t b = bodies.size();
-    if (d.body >= 0) {
-      const auto [it, fresh] = of_id.emplace(d.body, bodies.size());
-      b = it->second;
-      if (!fresh) {
-        bodies[b].disks.push_back({d.x, d.y, d.r, 0});
-        continue;
-      }
-    }
-    bodies.emplace_back().disks.push_back({d.x, d.y, d.r, 0});
-  }
+  const std::vector<BodyDef> bodies = bodies_of(disks);
   // Morton order of the first disk of each body, so neighbours in space are neighbours in memory.
   const double cell = 2 * rmax;
   const auto morton = [&](const BodyDef& b) {
@@ -373,9 +357,9 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   return w;
 }
 
-World bed_from_disks(const std::vector<GivenDisk>& disks, const GivenBedSpec& spec, Executor* ex) {
+DiskBox bounding_box(const std::vector<GivenDisk>& disks) {
   if (disks.empty()) throw std::invalid_argument("given bed: no disks");
-  Box box{INFINITY, INFINITY, -INFINITY, -INFINITY};
+  DiskBox box{INFINITY, INFINITY, -INFINITY, -INFINITY};
   for (std::size_t k = 0; k < disks.size(); ++k) {
     const GivenDisk& d = disks[k];
     if (!std::isfinite(d.x) || !std::isfinite(d.y) || !(d.r > 0) || !std::isfinite(d.r))
@@ -384,7 +368,27 @@ World bed_from_disks(const std::vector<GivenDisk>& disks, const GivenBedSpec& sp
     box.x0 = std::min(box.x0, d.x - d.r), box.x1 = std::max(box.x1, d.x + d.r);
     box.y0 = std::min(box.y0, d.y - d.r), box.y1 = std::max(box.y1, d.y + d.r);
   }
-  return walled_bed(disks, spec, box, ex);
+  return box;
+}
+
+std::vector<BodyDef> bodies_of(const std::vector<GivenDisk>& disks) {
+  std::vector<BodyDef> bodies;
+  std::map<std::int64_t, std::size_t> of_id;
+  for (const GivenDisk& d : disks) {
+    if (d.body >= 0) {
+      const auto [it, fresh] = of_id.emplace(d.body, bodies.size());
+      if (!fresh) {
+        bodies[it->second].disks.push_back({d.x, d.y, d.r, 0});
+        continue;
+      }
+    }
+    bodies.emplace_back().disks.push_back({d.x, d.y, d.r, 0});
+  }
+  return bodies;
+}
+
+World bed_from_disks(const std::vector<GivenDisk>& disks, const GivenBedSpec& spec, Executor* ex) {
+  return walled_bed(disks, spec, bounding_box(disks), ex);
 }
 
 std::vector<GivenDisk> bed_disks(const World& w) {

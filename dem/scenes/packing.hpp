@@ -54,6 +54,15 @@ struct GivenBedSpec {
 // Morton order of their positions after them. Throws std::invalid_argument naming the disk
 // for a radius that is not positive or a coordinate that is not finite.
 World bed_from_disks(const std::vector<GivenDisk>& disks, const GivenBedSpec& spec, Executor* ex = nullptr);
+// The bounding box of the disks (centres +- radii). Throws std::invalid_argument naming the
+// disk for a radius that is not positive or a coordinate that is not finite, or for no disks.
+struct DiskBox {
+  double x0, y0, x1, y1;  // m
+};
+DiskBox bounding_box(const std::vector<GivenDisk>& disks);
+// The rigid bodies the disks form: one per body id, in the order the ids first appear, and one
+// per disk without an id.
+std::vector<BodyDef> bodies_of(const std::vector<GivenDisk>& disks);
 // The disks of a world's grains (every body with disks), body ids numbered from 0.
 std::vector<GivenDisk> bed_disks(const World& w);
 

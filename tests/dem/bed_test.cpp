@@ -230,5 +230,63 @@ TEST(Bed, GradingMakesTheBottomCoarser) {
   EXPECT_LT(bed.stats.gsd_ks, 0.08);
 }
 
+// A bed of given disks (`regolith bed import`, `--bed-csv`): a settled bed exported disk by
+// disk and imported again is the same bed. It is at rest under the same law, so it settles
+// in the first check and keeps its surface, packing and contacts; its bin and GSD come from
+// the grains; its key follows every bit of them.
+TEST(Bed, GivenDisksOfASettledBedSettleAsTheyAre) {
+  BedSpec s = small_bed(ShapeModel::disk);
+  runner::TbbExecutor ex(2);
+  const Bed original = generate_bed(s, &ex);
+  ASSERT_TRUE(original.stats.settled);
+  std::vector<GivenDisk> disks = bed_disks(World::load(original.world));
+  ASSERT_EQ(static_cast<int>(disks.size()), original.stats.grains);
+  for (GivenDisk& d : disks) d.x += 0.5, d.y -= 0.25;  // another code's frame: the bin moves to (0, 0)
+  const BedSpec given = given_bed_spec(disks, s);
+  ASSERT_TRUE(given.given);
+  EXPECT_EQ(given.shape_model, ShapeModel::disk);
+  const DiskBox box = bounding_box(disks);
+  EXPECT_DOUBLE_EQ(given.length, box.x1 - box.x0);
+  EXPECT_DOUBLE_EQ(given.depth, box.y1 - box.y0);
+  EXPECT_NEAR(given.length, s.length, 1e-6);  // the original walls, to the grains' overlaps with them
+  // The GSD is the grains' own: the original curve, sampled, to within its 5 % steps.
+  EXPECT_NEAR(given.gsd.diameter_at(0.5), s.gsd.diameter_at(0.5), 0.1 * s.gsd.diameter_at(0.5));
+
+  const Bed again = generate_bed(given, &ex);
+  const BedStats& a = again.stats;
+  EXPECT_TRUE(a.settled);
+  // At rest within two checks (the walls stand at the box now, not where the grains pressed
+  // into them: a nanometre's release).
+  EXPECT_LE(a.settle_steps, 2 * s.settle.check_every);
+  EXPECT_EQ(a.grains, original.stats.grains);
+  EXPECT_EQ(a.pack_steps, 0);
+  EXPECT_LT(a.gsd_ks, 0.05);  // against its own curve: the table's 5 % steps
+  EXPECT_NEAR(a.surface_y, original.stats.surface_y, 1e-3 * original.stats.surface_y);
+  EXPECT_NEAR(a.packing_fraction, original.stats.packing_fraction, 0.01);
+  EXPECT_NEAR(a.coordination, original.stats.coordination, 0.1);
+  const World w = World::load(again.world);
+  EXPECT_EQ(w.body_count(), a.grains + Bed::kFirstGrain);
+
+  // The key: the same disks give the same bed; one disk moved by a picometre another.
+  EXPECT_EQ(bed_key(given_bed_spec(disks, s)), bed_key(given));
+  EXPECT_NE(bed_key(given), bed_key(s));
+  std::vector<GivenDisk> moved = disks;
+  moved[7].x += 1e-12;
+  EXPECT_NE(bed_key(given_bed_spec(moved, s)), bed_key(given));
+  // Clumps: disks sharing an id are one grain.
+  std::vector<GivenDisk> pairs = disks;
+  for (std::size_t k = 0; k < pairs.size(); ++k) pairs[k].body = static_cast<std::int64_t>(k / 2);
+  EXPECT_EQ(given_bed_spec(pairs, s).shape_model, ShapeModel::clump);
+  // A bad disk is named.
+  std::vector<GivenDisk> bad = disks;
+  bad[1].r = 0;
+  try {
+    given_bed_spec(bad, s);
+    ADD_FAILURE() << "a radius of 0 was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("disk 2 "), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace dem::scenes

@@ -65,6 +65,33 @@ TEST(Cli, BenchRunsABedGivenAsCsvTheSameOnEveryThreadCount) {
   EXPECT_NE(run("bench --kn 1e8").code, 0);
 }
 
+// `bed import` settles another code's bed (here bench's export) and saves it; --bed-csv is
+// the same bed by another name, and a wheel test that needs a longer bin says so before it
+// spends anything on the bed.
+TEST(Cli, BedImportSettlesAGivenBedAndTheWheelChecksItsLength) {
+  const std::string csv = testing::TempDir() + "/cli_import.csv", saved = testing::TempDir() + "/cli_import.bed";
+  std::remove(saved.c_str());
+  Result r = run("bench --elements 1000 --shape disk --threads 1 --steps 10 --export-bed " + csv, true);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("bed import " + csv + " --threads 2 --format json --out " + saved);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("\"grains\":1000,"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"pack_steps\":0,"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"settled\":true"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::exists(saved));
+  const auto key = [](const std::string& out) { return out.substr(out.find("\"key\":\"") + 7, 16); };
+  const Result same = run("bed --bed-csv " + csv + " --threads 2 --format json");
+  ASSERT_EQ(same.code, 0) << same.out;
+  EXPECT_EQ(key(same.out), key(r.out));
+  const Result stiffer = run("bed import " + csv + " --kn 1e8 --threads 2 --format json");
+  EXPECT_NE(key(stiffer.out), key(r.out));
+  r = run("wheel --bed-csv " + csv + " --lug-height 0.005 --no-bed-cache", true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("--bed-csv " + csv + ": the bed is"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("this test needs 0.56 m"), std::string::npos) << r.out;
+  EXPECT_NE(run("bed import", true).code, 0);
+}
+
 TEST(Json, EscapesAndNumbers) {
   runner::Json j;
   j.begin_object().field("a\"b", 1.5).field("n", 3).key("list").begin_array().value("x\n").value(true).end_array().end_object();
