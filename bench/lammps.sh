@@ -6,7 +6,10 @@
 # on 1 and 2 cores. LAMMPS is Debian's (apt-get install lammps): pair_style gran/hooke/history,
 # fix wall/gran, nve/sphere disc, enforce2d; two cores are two MPI ranks.
 #
-#   bench/lammps.sh [--elements N] [--steps S] [--dt DT] [--regolith BIN] [--keep]
+#   bench/lammps.sh [--elements N | --bed FILE.csv] [--steps S] [--dt DT] [--regolith BIN] [--keep]
+#
+# --bed runs a bed kept earlier (regolith bench --export-bed FILE.csv; 6 min to build at 100,000
+# disks) instead of building one.
 #
 # Prints one line per code and core count (element-steps per second, neighbour pairs per
 # element) and the ratio regolith / LAMMPS. The machines here are noisy: compare ratios from
@@ -15,11 +18,12 @@ set -euo pipefail
 export LC_ALL=C
 src=$(cd "$(dirname "$0")/.." && pwd)
 regolith=$src/build/runner/regolith
-elements=10000 steps=20000 dt=2.4e-7 keep=0
+elements=10000 steps=20000 dt=2.4e-7 keep=0 bed=
 kn=5e7 kt_ratio=0.2857142857142857 zeta=0.7 mu=0.18 density=2770 gravity=9.81
 while [[ $# -gt 0 ]]; do
   case $1 in
     --elements) elements=$2; shift ;;
+    --bed) bed=$2; shift ;;
     --steps) steps=$2; shift ;;
     --dt) dt=$2; shift ;;
     --regolith) regolith=$2; shift ;;
@@ -34,8 +38,14 @@ command -v lmp >/dev/null || { echo "lammps.sh: LAMMPS is missing: apt-get insta
 work=$(mktemp -d /tmp/regolith-lammps.XXXXXX)
 trap '[[ $keep == 1 ]] && echo "lammps.sh: left $work" || rm -rf "$work"' EXIT
 
-echo "building and settling a bed of $elements disks with regolith..." >&2
-"$regolith" bench --elements "$elements" --shape disk --threads 1 --steps 10 --export-bed "$work/bed.csv" >/dev/null 2>&1
+if [[ -n $bed ]]; then
+  [[ -r $bed ]] || { echo "lammps.sh: cannot read the bed $bed" >&2; exit 2; }
+  cp "$bed" "$work/bed.csv"
+  elements=$(awk -F, 'NF >= 3 && $1 + 0 == $1 { n++ } END { print n + 0 }' "$work/bed.csv")
+else
+  echo "building and settling a bed of $elements disks with regolith..." >&2
+  "$regolith" bench --elements "$elements" --shape disk --threads 1 --steps 10 --export-bed "$work/bed.csv" >/dev/null 2>&1
+fi
 
 # The LAMMPS data file: the same disks (density as mass per area: set density/disc below), and
 # the walls where regolith puts them, at the bed's bounding box.

@@ -61,10 +61,19 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
       bs, c.bed_cache, !c.no_bed_cache, &ex, [&](const char* phase, double x) { progress.update(std::string("bed ") + phase, x); },
       "wheel", from_cache);
   const double bed_seconds = progress.seconds();
-  const dem::scenes::WheelResult r = dem::scenes::run_wheel_test(
-      t, bed, bs, &ex, [&](const char* phase, double x) { progress.update(phase, x); });
+  // The drive's own throughput, from the first report in the drive phase (its progress runs
+  // 0.3 -> 1 over the drive steps) to the end: the wheel, its measurement and the series
+  // recording against the bed alone (regolith bench).
+  double drive_t0 = -1, drive_x0 = 0;
+  const dem::scenes::WheelResult r = dem::scenes::run_wheel_test(t, bed, bs, &ex, [&](const char* phase, double x) {
+    if (drive_t0 < 0 && std::string(phase) == "drive") drive_t0 = progress.seconds(), drive_x0 = (x - 0.3) / 0.7;
+    progress.update(phase, x);
+  });
   progress.finish();
   const double seconds = progress.seconds();
+  const double drive_rate = drive_t0 >= 0 && seconds > drive_t0
+                                ? static_cast<double>(r.elements) * static_cast<double>(r.drive_steps) * (1 - drive_x0) / (seconds - drive_t0)
+                                : 0.0;
 
   if (!c.out.empty()) {
     fs::create_directories(c.out);
@@ -138,6 +147,7 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
       .field("drive_steps", static_cast<long long>(r.drive_steps))
       .field("bed_seconds", bed_seconds)
       .field("seconds", seconds)
+      .field("drive_element_steps_per_s", drive_rate)
       .end_object();
   if (!c.out.empty()) write_file_atomic(fs::path(c.out) / "summary.json", j.str() + "\n");
   if (quiet) {
@@ -172,8 +182,9 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
               r.inertial_number, r.inertial_number < dem::scenes::kQuasiStaticInertial ? "quasi-static" : "not quasi-static",
               dem::scenes::kQuasiStaticInertial, r.overlap_mean, r.overlap_max,
               r.overlap_mean < dem::scenes::kOverlapLimit ? "stiff enough, limit" : "too soft, limit", dem::scenes::kOverlapLimit);
-  std::printf("  cost %.1f s (bed %.1f s), dt %.3e s, %lld + %lld + %lld steps\n", seconds, bed_seconds, r.dt,
-              static_cast<long long>(r.lower_steps), static_cast<long long>(r.sink_steps), static_cast<long long>(r.drive_steps));
+  std::printf("  cost %.1f s (bed %.1f s), dt %.3e s, %lld + %lld + %lld steps; driving %.3e element-steps/s\n", seconds, bed_seconds,
+              r.dt, static_cast<long long>(r.lower_steps), static_cast<long long>(r.sink_steps), static_cast<long long>(r.drive_steps),
+              drive_rate);
 }
 
 }  // namespace
