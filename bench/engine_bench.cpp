@@ -17,6 +17,7 @@ const std::vector<std::uint8_t>& bed(int elements, bool clumps) {
     dem::scenes::DenseBedSpec spec;
     spec.elements = elements;
     spec.clumps = clumps;
+    spec.at_rest = true;
     runner::TbbExecutor ex(2);
     b = dem::scenes::make_dense_bed(spec, &ex).save();
   }

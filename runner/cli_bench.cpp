@@ -108,6 +108,7 @@ void run_bench(const BenchOptions& opt) {
       dem::scenes::DenseBedSpec spec;
       spec.elements = src.elements;
       spec.clumps = shape == "clump";
+      spec.at_rest = true;
       spec.seed = opt.seed;
       if (opt.format != "json") std::fprintf(stderr, "building a settled bed of %d elements (%s)...\n", src.elements, shape.c_str());
       return dem::scenes::make_dense_bed(spec, &setup_ex);
@@ -194,8 +195,10 @@ void add_bench_command(CLI::App& app) {
       "parameters, gravity 9.81): element-steps per second, steps per second, bytes per element\n"
       "(arrays including contacts and history). Each bed is built once, saved, and every thread count\n"
       "starts from the same bytes; the state hash after the run shows the results are identical.\n"
-      "Disk beds are deposited and settled to rest before they are measured (on two threads about 40 s\n"
-      "for 10,000 disks, 6 min for 100,000); --export-bed keeps one to measure again with --bed.");
+      "Every bed is at rest before it is measured: disks are deposited and settled (on two threads about\n"
+      "40 s for 10,000, 6 min for 100,000); 3-disk clumps are packed and settled as regolith bed does it\n"
+      "(about 3 min for 10,000 elements); beds over 10,000 elements are settled tiles side by side.\n"
+      "--export-bed keeps a bed to measure again with --bed.");
   cmd->add_option("--elements", opt->elements, "bed sizes in elements")->delimiter(',')->capture_default_str();
   cmd->add_option("--threads", opt->threads, "thread counts")->delimiter(',')->capture_default_str();
   cmd->add_option("--shape", opt->shape, "disk, clump (3-disk clumps) or both")

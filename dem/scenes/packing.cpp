@@ -10,6 +10,7 @@
 
 #include "dem/geometry.hpp"
 #include "dem/random.hpp"
+#include "dem/scenes/bed.hpp"
 #include "dem/scenes/settle.hpp"
 #include "dem/scenes/validation.hpp"
 
@@ -249,6 +250,46 @@ World deposited_bed(const DenseBedSpec& spec, const GivenBedSpec& given, Random&
   settle_pile(bed, spec.settle_steps);
   return bed;
 }
+// 3-disk clumps at rest (spec.at_rest): the bed scene's procedure (PAPER.md §2.1: random
+// placement, radius expansion of stiff frictionless envelopes in a closed bin, the clumps, and
+// settling to its criteria) on one tile of at most kTileDisks elements; a larger bed is copies
+// of the tile side by side, settled again where they meet. The count is what the bin holds,
+// near spec.elements.
+World settled_clump_bed(const DenseBedSpec& spec, const GivenBedSpec& given, Executor* ex) {
+  const int tiles = (spec.elements + kTileDisks - 1) / kTileDisks;
+  const double per = static_cast<double>(spec.elements) / tiles;
+  BedSpec b;
+  b.shape_model = ShapeModel::clump;
+  b.shapes = {{"3-disk", 0.7, {{0, 0.5, 0.45}, {120, 0.5, 0.45}}}};  // the old bench clump's shape
+  const double dmin = 2 * spec.rmin, dmax = 2 * spec.rmax;
+  b.gsd = Gsd::uniform(dmin, dmax);  // equivalent diameters, uniform by mass
+  // A bin of twice the grains' area holds them (measured: 2,382 grains of this shape in a
+  // 0.15 x 0.05 m bin); by mass uniform in d, a grain's mean area is pi/4 dmin dmax.
+  const double area = 2.0 * (per / 3) * M_PI / 4 * dmin * dmax;
+  b.depth = std::sqrt(area / spec.aspect);
+  b.length = spec.aspect * b.depth;
+  b.headroom = 0.5 * b.depth;
+  b.grain = given.material;
+  b.wall = given.material;
+  b.wall.name = "wall";
+  b.wall.boundary = true;
+  b.gravity = given.gravity;
+  b.seed = spec.seed;
+  const Bed tile = generate_bed(b, ex);
+  if (!tile.stats.settled) throw std::runtime_error("dense bed: " + not_settled_message(tile.stats, b));
+  World w = World::load(tile.world);
+  w.set_executor(ex);
+  if (tiles == 1) return w;
+  const std::vector<GivenDisk> one = bed_disks(w);
+  const std::int64_t ids = one.empty() ? 0 : one.back().body + 1;
+  std::vector<GivenDisk> all;
+  for (int t = 0; t < tiles; ++t)
+    for (const GivenDisk& d : one) all.push_back({d.x + t * b.length, d.y, d.r, d.body + t * ids});
+  World bed = bed_from_disks(all, given, ex);
+  settle_pile(bed, spec.settle_steps);
+  return bed;
+}
+
 }  // namespace
 
 World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
@@ -260,6 +301,7 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   given.gravity = spec.gravity;
   Random rng(spec.seed);
   if (!spec.clumps) return deposited_bed(spec, given, rng, ex);
+  if (spec.at_rest) return settled_clump_bed(spec, given, ex);
   const MaterialTable mats = grain_and_wall(given.material);
   const int per = spec.clumps ? 3 : 1;
   const int grains = (spec.elements + per - 1) / per;

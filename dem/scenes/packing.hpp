@@ -3,10 +3,14 @@
 //   pile, no overlaps), then settled under gravity until at rest (PAPER.md §2.1 step 5
 //   criteria): a bed whose contact network stays put while a benchmark runs on it. Beds of
 //   more than 10,000 disks are copies of one settled tile side by side, settled again.
-// - 3-disk clumps: random placement at reduced size, radius expansion of the grain envelopes
-//   inside a closed box, then settle_steps steps under gravity with the lid lifted. These beds
-//   are not at rest: the growth leaves overlaps of a few per cent of a radius behind.
-// The walls are bodies 0-2 (floor, left, right), and for clumps 3 (the lid).
+// - 3-disk clumps, at_rest: the bed scene's procedure (PAPER.md §2.1) with one 3-disk template
+//   and equivalent diameters uniform by mass in [2 rmin, 2 rmax], settled to its criteria;
+//   beds of more than 10,000 elements are tiles side by side, settled again. Minutes.
+// - 3-disk clumps, quick (the default): random placement at reduced size, radius expansion of
+//   the grain envelopes inside a closed box, then settle_steps steps under gravity with the
+//   lid lifted. Not at rest (the growth leaves overlaps of a few per cent of a radius behind):
+//   a contact network in seconds, for tests.
+// The walls are bodies 0-2 (floor, left, right), and for quick clumps 3 (the lid).
 #pragma once
 
 #include <cstdint>
@@ -23,6 +27,7 @@ struct DenseBedSpec {
   double rmin = 0.25e-3;      // m, grain (envelope) radius, uniform in [rmin, rmax]
   double rmax = 1.0e-3;       // m
   bool clumps = false;        // 3-disk clumps instead of single disks
+  bool at_rest = false;       // clumps: settled by the bed scene's procedure (see above)
   double aspect = 4.0;        // bed width / height (of each tile, for disks: see make_dense_bed)
   double packing = 0.83;      // area fraction the grain envelopes grow to (disks: that sets the width)
   std::uint64_t seed = 1;

@@ -437,6 +437,28 @@ TEST(DenseBed, DisksAreSettledAndStayPut) {
   EXPECT_LT(bytes, 400);
 }
 
+// The benchmark's clump bed (at_rest): the bed scene's procedure with one 3-disk template,
+// settled to PAPER.md §2.1's criteria, so that it stays put while it is measured (the quick
+// clump bed of the tests above keeps expanding from its growth overlaps).
+TEST(DenseBed, ClumpsAtRestAreSettledAndStayPut) {
+  scenes::DenseBedSpec spec;
+  spec.elements = 900;
+  spec.clumps = true;
+  spec.at_rest = true;
+  runner::TbbExecutor ex(2);
+  World w = scenes::make_dense_bed(spec, &ex);
+  // As many elements as the bin holds: within a tenth of the count asked for.
+  EXPECT_NEAR(w.element_count(), 900, 90);
+  EXPECT_EQ(w.element_count(), 3 * (w.body_count() - 3));  // 3-disk clumps, three walls
+  EXPECT_LT(scenes::kinetic_ratio(w), 1e-4);
+  EXPECT_LT(scenes::unbalanced_force_ratio(w), 1e-2);
+  const std::int64_t rebuilds = w.counters().rebuilds;
+  const double touching = static_cast<double>(w.counters().touching);
+  ASSERT_TRUE(w.run(5000).ok()) << w.status().message;
+  EXPECT_LE(w.counters().rebuilds - rebuilds, 2);
+  EXPECT_NEAR(static_cast<double>(w.counters().touching), touching, 0.03 * touching);
+}
+
 // A bed written out disk by disk and read back (what `bench --export-bed` and `--bed` do) is
 // the same set of disks in the same clumps, whatever order the reader puts them in.
 TEST(GivenBed, DisksAndClumpsSurviveTheRoundTrip) {
