@@ -50,15 +50,6 @@ double domain_margin(const BedSpec& spec) {
   return 5 * spec.gsd.dmax() * spec.size_scale * std::max(spec.grading_surface, spec.grading_bottom);
 }
 
-std::vector<std::size_t> morton_order(const std::vector<Seed>& g, double cell) {
-  std::vector<std::size_t> order(g.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::vector<std::uint64_t> key(g.size());
-  for (std::size_t k = 0; k < g.size(); ++k)
-    key[k] = morton_key(static_cast<std::uint32_t>(std::max(0.0, g[k].x) / cell), static_cast<std::uint32_t>(std::max(0.0, g[k].y) / cell));
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
-  return order;
-}
 
 // Steps 1: sizes from the GSD (by mass), graded with depth, and random sequential
 // placement at a reduced size f0 that leaves room to move.
@@ -480,13 +471,9 @@ Bed settle_given(const BedSpec& spec, Executor* ex, const BedProgress& progress)
     dia.push_back(2 * std::sqrt(area.back() / std::numbers::pi));
     total += area.back();
   }
-  std::vector<std::uint64_t> key(grains.size());
-  for (std::size_t k = 0; k < grains.size(); ++k)
-    key[k] = morton_key(static_cast<std::uint32_t>(std::max(0.0, grains[k].disks[0].x) / (2 * rmax)),
-                        static_cast<std::uint32_t>(std::max(0.0, grains[k].disks[0].y) / (2 * rmax)));
-  std::vector<std::size_t> order(grains.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key[a] < key[b]; });
+  const std::vector<std::size_t> order = morton_order(grains.size(), 2 * rmax, [&](std::size_t k) {
+    return std::pair{grains[k].disks[0].x, grains[k].disks[0].y};
+  });
   std::vector<BodyDef> placed;
   for (std::size_t k : order) placed.push_back(std::move(grains[k]));
   Bed bed;
@@ -562,7 +549,8 @@ Bed generate_bed(const BedSpec& spec, Executor* ex, const BedProgress& progress)
   // disks inside the envelope), under the real parameters and gravity, with the lid gone.
   double env_max = 0, area = 0;
   for (const Seed& s : g) env_max = std::max(env_max, s.envelope), area += s.area;
-  const std::vector<std::size_t> order = morton_order(g, 2 * env_max);  // body kFirstGrain + q is grain order[q]
+  // Body kFirstGrain + q is grain order[q].
+  const std::vector<std::size_t> order = morton_order(g.size(), 2 * env_max, [&](std::size_t k) { return std::pair{g[k].x, g[k].y}; });
   std::vector<BodyDef> grains;
   for (std::size_t k : order) {
     const Seed& s = g[k];

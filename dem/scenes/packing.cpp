@@ -53,13 +53,9 @@ World walled_bed(const std::vector<GivenDisk>& disks, const GivenBedSpec& spec, 
   w.add_wall(box.x1, box.y0, box.x1, box.y1 + 0.5 * height, 1);
   const std::vector<BodyDef> bodies = bodies_of(disks);
   // Morton order of the first disk of each body, so neighbours in space are neighbours in memory.
-  const double cell = 2 * rmax;
-  const auto morton = [&](const BodyDef& b) {
-    return morton_key(static_cast<std::uint32_t>((b.disks[0].x - box.x0) / cell), static_cast<std::uint32_t>((b.disks[0].y - box.y0) / cell));
-  };
-  std::vector<std::size_t> order(bodies.size());
-  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return morton(bodies[a]) < morton(bodies[b]); });
+  const std::vector<std::size_t> order = morton_order(bodies.size(), 2 * rmax, [&](std::size_t k) {
+    return std::pair{bodies[k].disks[0].x - box.x0, bodies[k].disks[0].y - box.y0};
+  });
   for (std::size_t k : order) w.add_body(bodies[k]);
   return w;
 }
@@ -354,12 +350,7 @@ World make_dense_bed(const DenseBedSpec& spec, Executor* ex) {
   const int lid = w.add_wall(0, height, width, height, 1);
   // Bodies in Morton (Z-curve) order of their cells, so that neighbours in space are
   // neighbours in memory and each thread's share of the bed is one compact region.
-  std::vector<std::size_t> order(radii.size());
-  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-  const auto morton = [&](std::size_t k) {
-    return morton_key(static_cast<std::uint32_t>(xs[k] / (2 * spec.rmax)), static_cast<std::uint32_t>(ys[k] / (2 * spec.rmax)));
-  };
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return morton(a) < morton(b); });
+  const std::vector<std::size_t> order = morton_order(radii.size(), 2 * spec.rmax, [&](std::size_t k) { return std::pair{xs[k], ys[k]}; });
   int placed = 0;
   for (std::size_t k : order) {
     BodyDef d;

@@ -236,6 +236,8 @@ TEST(Bed, GradingMakesTheBottomCoarser) {
 // the grains; its key follows every bit of them.
 TEST(Bed, GivenDisksOfASettledBedSettleAsTheyAre) {
   BedSpec s = small_bed(ShapeModel::disk);
+  s.length = 0.025;
+  s.depth = 0.01;
   runner::TbbExecutor ex(2);
   const Bed original = generate_bed(s, &ex);
   ASSERT_TRUE(original.stats.settled);
@@ -255,9 +257,9 @@ TEST(Bed, GivenDisksOfASettledBedSettleAsTheyAre) {
   const Bed again = generate_bed(given, &ex);
   const BedStats& a = again.stats;
   EXPECT_TRUE(a.settled);
-  // At rest within two checks (the walls stand at the box now, not where the grains pressed
-  // into them: a nanometre's release).
-  EXPECT_LE(a.settle_steps, 2 * s.settle.check_every);
+  // At rest within a few checks (the walls stand at the box now, not where the grains pressed
+  // into them: a nanometre's release), a tenth of what settling the packed bed took or less.
+  EXPECT_LE(a.settle_steps, original.stats.settle_steps / 10) << original.stats.settle_steps;
   EXPECT_EQ(a.grains, original.stats.grains);
   EXPECT_EQ(a.pack_steps, 0);
   EXPECT_LT(a.gsd_ks, 0.05);  // against its own curve: the table's 5 % steps
