@@ -246,6 +246,7 @@ World deposited_bed(const DenseBedSpec& spec, const GivenBedSpec& given, Random&
   settle_pile(bed, spec.settle_steps);
   return bed;
 }
+
 // 3-disk clumps at rest (spec.at_rest): the bed scene's procedure (PAPER.md §2.1: random
 // placement, radius expansion of stiff frictionless envelopes in a closed bin, the clumps, and
 // settling to its criteria) on one tile of at most kTileDisks elements; a larger bed is copies
