@@ -3,15 +3,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
-#include <sstream>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "dem/scenes/packing.hpp"
-#include "runner/cli.hpp"
 #include "runner/bed_csv.hpp"
+#include "runner/cli.hpp"
 #include "runner/files.hpp"
 #include "runner/json.hpp"
 #include "runner/tbb_executor.hpp"

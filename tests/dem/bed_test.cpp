@@ -231,9 +231,9 @@ TEST(Bed, GradingMakesTheBottomCoarser) {
 }
 
 // A bed of given disks (`regolith bed import`, `--bed-csv`): a settled bed exported disk by
-// disk and imported again is the same bed. It is at rest under the same law, so it settles
-// in the first check and keeps its surface, packing and contacts; its bin and GSD come from
-// the grains; its key follows every bit of them.
+// disk and imported again is the same bed. It is at rest under the same law, so it settles in
+// a few checks and keeps its surface, packing and contacts; its bin and GSD come from the
+// grains; its key follows every bit of them.
 TEST(Bed, GivenDisksOfASettledBedSettleAsTheyAre) {
   BedSpec s = small_bed(ShapeModel::disk);
   s.length = 0.025;
