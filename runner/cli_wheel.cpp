@@ -254,7 +254,7 @@ void add_wheel_command(CLI::App& app) {
       ->capture_default_str();
   add_bed_options(cmd, c->in.bed, false);
   add_bed_csv_option(cmd, c->in.bed);
-  cmd->add_option("--threads", c->threads, "worker threads (0 = all cores)")->capture_default_str();
+  cmd->add_option("--threads", c->threads, "worker threads (0 = all cores; a small bed, such as draft's 7,000 elements, can run faster on one: README, Speed)")->capture_default_str();
   cmd->add_option("--bed-cache", c->bed_cache, "folder of settled beds by key (default $REGOLITH_CACHE/beds or ~/.cache/regolith/beds)");
   cmd->add_flag("--no-bed-cache", c->no_bed_cache, "always build the bed, and do not store it");
   cmd->add_option("--out", c->out,
