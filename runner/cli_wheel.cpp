@@ -62,11 +62,12 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
       "wheel", from_cache);
   const double bed_seconds = progress.seconds();
   // The drive's own throughput, from the first report in the drive phase (its progress runs
-  // 0.3 -> 1 over the drive steps) to the end: the wheel, its measurement and the series
+  // from kDriveProgressStart to 1 over the drive steps) to the end: the wheel, its measurement and the series
   // recording against the bed alone (regolith bench).
+  constexpr double start = dem::scenes::WheelTest::kDriveProgressStart;
   double drive_t0 = -1, drive_x0 = 0;
   const dem::scenes::WheelResult r = dem::scenes::run_wheel_test(t, bed, bs, &ex, [&](const char* phase, double x) {
-    if (drive_t0 < 0 && std::string(phase) == "drive") drive_t0 = progress.seconds(), drive_x0 = (x - 0.3) / 0.7;
+    if (drive_t0 < 0 && std::string(phase) == "drive") drive_t0 = progress.seconds(), drive_x0 = (x - start) / (1 - start);
     progress.update(phase, x);
   });
   progress.finish();

@@ -456,20 +456,23 @@ World settle_in_bin(const BedSpec& spec, double top, const std::vector<BodyDef>&
   return w;
 }
 
+// The disks of a body, for the union's area and mass.
+std::vector<Disk> disks_of(const BodyDef& b) {
+  std::vector<Disk> d;
+  for (const DiskDef& e : b.disks) d.push_back({e.x, e.y, e.r});
+  return d;
+}
+
 // A bed of given grains (spec.given, placed by given_bed_spec): settled in the bin as it is.
 Bed settle_given(const BedSpec& spec, Executor* ex, const BedProgress& progress) {
   std::vector<BodyDef> grains = bodies_of(*spec.given);
-  std::vector<double> dia, area;
+  std::vector<double> dia;
   double rmax = 0, total = 0;
   for (const BodyDef& b : grains) {
-    std::vector<Disk> d;
-    for (const DiskDef& e : b.disks) {
-      d.push_back({e.x, e.y, e.r});
-      rmax = std::max(rmax, e.r);
-    }
-    area.push_back(union_area_moments(d).area);
-    dia.push_back(2 * std::sqrt(area.back() / std::numbers::pi));
-    total += area.back();
+    for (const DiskDef& e : b.disks) rmax = std::max(rmax, e.r);
+    const double a = union_area_moments(disks_of(b)).area;
+    dia.push_back(2 * std::sqrt(a / std::numbers::pi));
+    total += a;
   }
   const std::vector<std::size_t> order = morton_order(grains.size(), 2 * rmax, [&](std::size_t k) {
     return std::pair{grains[k].disks[0].x, grains[k].disks[0].y};
@@ -500,12 +503,11 @@ BedSpec given_bed_spec(std::vector<GivenDisk> disks, BedSpec base) {
   base.depth = box.y1 - box.y0;
   // The grains' equivalent diameters by mass, every 5 %: the wheel takes its d50 from here.
   const std::vector<BodyDef> grains = bodies_of(disks);
-  std::vector<std::pair<double, double>> dm;  // diameter, mass share
+  std::vector<std::pair<double, double>> dm;  // equivalent diameter, mass
   double total = 0;
   bool clumps = false;
   for (const BodyDef& b : grains) {
-    std::vector<Disk> d;
-    for (const DiskDef& e : b.disks) d.push_back({e.x, e.y, e.r});
+    const std::vector<Disk> d = disks_of(b);
     clumps |= d.size() > 1;
     const double a = union_area_moments(d).area;
     const double m = union_mass_properties(d, base.grain.density, base.mass_model).mass;

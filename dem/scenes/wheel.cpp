@@ -313,8 +313,8 @@ double WheelTest::progress() const {
   const double sink_steps = spec_.max_sink_time / result_.dt;
   switch (phase_) {
     case WheelPhase::lower:
-    case WheelPhase::sink: return 0.3 * std::min(1.0, static_cast<double>(result_.lower_steps + result_.sink_steps) / sink_steps);
-    case WheelPhase::drive: return 0.3 + 0.7 * static_cast<double>(step_in_phase_) / static_cast<double>(drive_steps_);
+    case WheelPhase::sink: return kDriveProgressStart * std::min(1.0, static_cast<double>(result_.lower_steps + result_.sink_steps) / sink_steps);
+    case WheelPhase::drive: return kDriveProgressStart + (1 - kDriveProgressStart) * static_cast<double>(step_in_phase_) / static_cast<double>(drive_steps_);
     case WheelPhase::done: return 1.0;
   }
   return 0;

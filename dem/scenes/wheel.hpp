@@ -153,6 +153,8 @@ class WheelTest {
   WheelPhase phase() const { return phase_; }
   // Progress through the whole test, 0-1 (the sinkage phase counted by its time limit).
   double progress() const;
+  // Where the drive's share of progress() begins: it runs from here to 1 over the drive steps.
+  static constexpr double kDriveProgressStart = 0.3;
   const WheelResult& result() const { return result_; }
   const World& world() const { return world_; }
   int wheel_body() const { return wheel_; }
