@@ -80,10 +80,12 @@ PairParams get_pair(ByteReader& r) {
 }  // namespace
 
 // One list of every state member, used by both directions so they cannot drift apart.
-#define REGOLITH_WORLD_STATE(X)                                                                             \
+// The disks' centres and radii go between the two parts, as three arrays.
+#define REGOLITH_WORLD_STATE_BODIES(X)                                                                      \
   X(bx_) X(by_) X(ba_) X(bvx_) X(bvy_) X(bw_) X(bfx_) X(bfy_) X(btq_) X(bm_) X(bi_) X(binv_m_) X(binv_i_)     \
-  X(bex_) X(bey_) X(bfix_) X(belem_) X(bcap_) X(ex_x_) X(ex_y_) X(ex_r_) X(ex_lx_) X(ex_ly_) X(ex_xref_)      \
-  X(ex_yref_) X(ex_body_) X(ex_mat_) X(cp_lax_) X(cp_lay_) X(cp_lbx_) X(cp_lby_) X(cp_ax_) X(cp_ay_) X(cp_bx_) \
+  X(bex_) X(bey_) X(bfix_) X(belem_) X(bcap_)
+#define REGOLITH_WORLD_STATE(X)                                                                             \
+  X(ex_lx_) X(ex_ly_) X(ex_xref_) X(ex_yref_) X(ex_body_) X(ex_mat_) X(cp_lax_) X(cp_lay_) X(cp_lbx_) X(cp_lby_) X(cp_ax_) X(cp_ay_) X(cp_bx_) \
   X(cp_by_) X(cp_refx_) X(cp_refy_) X(cp_r_) X(cp_body_) X(cp_mat_) X(ct_a_) X(ct_b_) X(ct_pair_)             \
   X(ct_sqrt_meff_) X(ct_spring_) X(ct_roll_) X(ct_out_)                                                          \
   X(bref_begin_) X(bref_) X(bond_a_) X(bond_b_) X(bond_k_) X(bond_zeta_) X(bond_c_) X(bond_rest_) X(bond_fx_)   \
@@ -104,6 +106,12 @@ std::vector<std::uint8_t> World::save() const {
     put_pair(w, p);
   }
 #define X(m) w.vec(m);
+  REGOLITH_WORLD_STATE_BODIES(X)
+  for (double DiskRecord::*f : {&DiskRecord::x, &DiskRecord::y, &DiskRecord::r}) {
+    std::vector<double> v(disk_.size());
+    for (std::size_t e = 0; e < v.size(); ++e) v[e] = disk_[e].*f;
+    w.vec(v);
+  }
   REGOLITH_WORLD_STATE(X)
 #undef X
   w.pod<std::uint64_t>(servos_.size());
@@ -146,6 +154,12 @@ World World::load(std::span<const std::uint8_t> bytes) {
     w.materials_.set_pair(a, b, get_pair(r));
   }
 #define X(m) r.vec(w.m);
+  REGOLITH_WORLD_STATE_BODIES(X)
+  std::vector<double> ex, ey, er;
+  r.vec(ex), r.vec(ey), r.vec(er);
+  if (ey.size() != ex.size() || er.size() != ex.size()) ByteReader::fail("inconsistent array sizes or indices");
+  w.disk_.resize(ex.size());
+  for (std::size_t e = 0; e < ex.size(); ++e) w.disk_[e].x = ex[e], w.disk_[e].y = ey[e], w.disk_[e].r = er[e];
   REGOLITH_WORLD_STATE(X)
 #undef X
   const auto ns = r.pod<std::uint64_t>();
@@ -171,7 +185,7 @@ World World::load(std::span<const std::uint8_t> bytes) {
   w.status_.reason = static_cast<StopReason>(reason);
   w.status_.message = r.str();
   // Cross-checks that keep a damaged file from indexing out of bounds.
-  const std::size_t nb = w.bx_.size(), ne = w.ex_x_.size(), nc = w.ct_a_.size();
+  const std::size_t nb = w.bx_.size(), ne = w.disk_.size(), nc = w.ct_a_.size();
   bool ok = w.belem_.size() == nb + 1 && w.bcap_.size() == nb + 1 && w.belem_.back() == ne &&
             w.bcap_.back() == w.cp_r_.size() && w.n_dd_ <= nc && w.ct_b_.size() == nc && w.ct_spring_.size() == nc &&
             w.ct_out_.size() == nc && (w.bref_begin_.empty() || w.bref_begin_.size() == nb + 1) &&
@@ -214,6 +228,7 @@ World World::load(std::span<const std::uint8_t> bytes) {
   for (std::size_t k = 0; ok && k < w.excl_a_.size(); ++k) ok = w.excl_a_[k] < nb && w.excl_b_[k] < nb;
   if (!ok) ByteReader::fail("inconsistent array sizes or indices");
   w.index_bonds();
+  w.write_body_fields();
   if (r.at != bytes.size()) ByteReader::fail(std::to_string(bytes.size() - r.at) + " trailing bytes");
   return w;
 }

@@ -38,7 +38,7 @@ void fit_keep(std::vector<T>& v, std::size_t n) {
 void World::grid_dims(double h) {
   const double w = def_.xmax - def_.xmin, hgt = def_.ymax - def_.ymin;
   // Keep the grid no larger than a few cells per element.
-  const double max_cells = 2.0 * static_cast<double>(ex_x_.size()) + 1024.0;
+  const double max_cells = 2.0 * static_cast<double>(disk_.size()) + 1024.0;
   while ((w / h + 1) * (hgt / h + 1) > max_cells) h *= 1.5;
   cell_h_ = h;
   nx_ = std::max(1, static_cast<int>(std::ceil(w / h)));
@@ -46,9 +46,10 @@ void World::grid_dims(double h) {
 }
 
 void World::rebuild() {
-  const std::size_t ne = ex_x_.size();
+  const std::size_t ne = disk_.size();
+  const DiskRecord* disk = disk_.data();
   double rmax = 0;
-  for (double r : ex_r_) rmax = std::max(rmax, r);
+  for (const DiskRecord& d : disk_) rmax = std::max(rmax, d.r);
   grid_dims(std::max(2.0 * rmax + skin_, 1e-12));
   const auto cell_of = [&](double x, double y) {
     // Clamped as doubles: a far-away (or non-finite) coordinate must not overflow the cast.
@@ -61,13 +62,13 @@ void World::rebuild() {
   // Counting sort of the elements into cells; within a cell, elements keep index order.
   const std::size_t ncell = static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_);
   cell_start_.assign(ncell + 1, 0);
-  for (std::size_t e = 0; e < ne; ++e) ++cell_start_[cell_of(ex_x_[e], ex_y_[e]) + 1];
+  for (std::size_t e = 0; e < ne; ++e) ++cell_start_[cell_of(disk[e].x, disk[e].y) + 1];
   for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
   cell_items_.resize(ne);
   {
     std::vector<std::uint32_t>& fill = count_;
     fill.assign(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t e = 0; e < ne; ++e) cell_items_[fill[cell_of(ex_x_[e], ex_y_[e])]++] = static_cast<std::uint32_t>(e);
+    for (std::size_t e = 0; e < ne; ++e) cell_items_[fill[cell_of(disk[e].x, disk[e].y)]++] = static_cast<std::uint32_t>(e);
   }
 
   // Keep the old list for the history merge.
@@ -79,10 +80,10 @@ void World::rebuild() {
 
   // Disk-disk candidates: j > i in the 3x3 block of cells, other body, gap below the skin.
   const auto scan = [&](std::size_t i, auto&& emit) {
-    const std::uint32_t cell = cell_of(ex_x_[i], ex_y_[i]);
+    const std::uint32_t cell = cell_of(disk[i].x, disk[i].y);
     const int cx = static_cast<int>(cell % static_cast<std::uint32_t>(nx_));
     const int cy = static_cast<int>(cell / static_cast<std::uint32_t>(nx_));
-    const double xi = ex_x_[i], yi = ex_y_[i], ri = ex_r_[i] + skin_;
+    const double xi = disk[i].x, yi = disk[i].y, ri = disk[i].r + skin_;
     const std::uint32_t bi = ex_body_[i];
     for (int y = std::max(0, cy - 1); y <= std::min(ny_ - 1, cy + 1); ++y)
       for (int x = std::max(0, cx - 1); x <= std::min(nx_ - 1, cx + 1); ++x) {
@@ -90,7 +91,7 @@ void World::rebuild() {
         for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
           const std::uint32_t j = cell_items_[k];
           if (j <= i || ex_body_[j] == bi || bonded(bi, ex_body_[j])) continue;
-          const double dx = ex_x_[j] - xi, dy = ex_y_[j] - yi, reach = ri + ex_r_[j];
+          const double dx = disk[j].x - xi, dy = disk[j].y - yi, reach = ri + disk[j].r;
           if (dx * dx + dy * dy < reach * reach) emit(j);
         }
       }
@@ -123,8 +124,8 @@ void World::rebuild() {
         for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
           const std::uint32_t e = cell_items_[q];
           if (ex_body_[e] == cp_body_[k] || bonded(ex_body_[e], cp_body_[k])) continue;
-          const double lim = ex_r_[e] + cp_r_[k] + skin_;
-          if (segment_dist2(ex_x_[e], ex_y_[e], cp_ax_[k], cp_ay_[k], cp_bx_[k], cp_by_[k]) < lim * lim)
+          const double lim = disk[e].r + cp_r_[k] + skin_;
+          if (segment_dist2(disk[e].x, disk[e].y, cp_ax_[k], cp_ay_[k], cp_bx_[k], cp_by_[k]) < lim * lim)
             caps.push_back({e, static_cast<std::uint32_t>(k)});
         }
       }
@@ -196,8 +197,7 @@ void World::rebuild() {
     bref_[count_[body_b(c)]++] = static_cast<std::uint32_t>((c << 1) | 1u);
   }
 
-  ex_xref_ = ex_x_;
-  ex_yref_ = ex_y_;
+  for (std::size_t e = 0; e < ne; ++e) ex_xref_[e] = disk[e].x, ex_yref_[e] = disk[e].y;
   for (std::size_t k = 0; k < cp_r_.size(); ++k) {
     cp_refx_[2 * k] = cp_ax_[k];
     cp_refy_[2 * k] = cp_ay_[k];
@@ -237,11 +237,12 @@ std::vector<std::pair<int, int>> World::neighbour_pairs() const {
 
 std::vector<std::pair<int, int>> World::brute_force_pairs() const {
   std::vector<std::pair<int, int>> out;
-  const std::size_t ne = ex_x_.size();
+  const std::size_t ne = disk_.size();
   for (std::size_t i = 0; i < ne; ++i)
     for (std::size_t j = i + 1; j < ne; ++j) {
       if (ex_body_[i] == ex_body_[j] || bonded(ex_body_[i], ex_body_[j])) continue;
-      const double dx = ex_x_[j] - ex_x_[i], dy = ex_y_[j] - ex_y_[i], reach = ex_r_[i] + ex_r_[j] + skin_;
+      const DiskRecord &a = disk_[i], &b = disk_[j];
+      const double dx = b.x - a.x, dy = b.y - a.y, reach = a.r + b.r + skin_;
       if (dx * dx + dy * dy < reach * reach) out.push_back({static_cast<int>(i), static_cast<int>(j)});
     }
   return out;

@@ -134,9 +134,7 @@ int World::add_body(const BodyDef& def) {
   if (!partner_begin_.empty()) partner_begin_.push_back(partner_begin_.back());
   if (!bref_begin_.empty()) bref_begin_.push_back(bref_begin_.back());  // no contacts yet: a checkpoint stays whole
   for (const DiskDef& d : def.disks) {
-    ex_x_.push_back(d.x);
-    ex_y_.push_back(d.y);
-    ex_r_.push_back(d.r);
+    disk_.push_back({d.x, d.y, d.r, cx, cy, def.vx, def.vy, def.omega});
     ex_lx_.push_back(d.x - cx);
     ex_ly_.push_back(d.y - cy);
     ex_xref_.push_back(d.x);
@@ -159,7 +157,7 @@ int World::add_body(const BodyDef& def) {
     cp_body_.push_back(static_cast<std::uint32_t>(id));
     cp_mat_.push_back(static_cast<std::uint16_t>(c.material));
   }
-  belem_.push_back(static_cast<std::uint32_t>(ex_x_.size()));
+  belem_.push_back(static_cast<std::uint32_t>(disk_.size()));
   bcap_.push_back(static_cast<std::uint32_t>(cp_r_.size()));
   // The contact list refers to elements by index, and new ones come last, so history stays
   // valid; the new body only needs a rebuild and a fresh force evaluation.
@@ -456,10 +454,10 @@ void World::scale_bodies(double f) {
   for (std::size_t b = 0; b < bx_.size(); ++b) {
     if ((bfix_[b] & kFixAll) == kFixAll || belem_[b] == belem_[b + 1]) continue;
     for (std::uint32_t e = belem_[b]; e < belem_[b + 1]; ++e) {
-      ex_r_[e] *= f;
+      disk_[e].r *= f;
       ex_lx_[e] *= f;
       ex_ly_[e] *= f;
-      rmax = std::max(rmax, ex_r_[e]);
+      rmax = std::max(rmax, disk_[e].r);
     }
     for (std::uint32_t c = bcap_[b]; c < bcap_[b + 1]; ++c) {
       cp_lax_[c] *= f, cp_lay_[c] *= f, cp_lbx_[c] *= f, cp_lby_[c] *= f, cp_r_[c] *= f;
@@ -499,7 +497,7 @@ std::size_t World::memory_bytes() const {
   std::size_t n = 0;
   const auto add = [&n](const auto&... v) { ((n += v.capacity() * sizeof(typename std::decay_t<decltype(v)>::value_type)), ...); };
   add(bx_, by_, ba_, bvx_, bvy_, bw_, bfx_, bfy_, btq_, bm_, bi_, binv_m_, binv_i_, bex_, bey_, bfix_, belem_, bcap_, servos_);
-  add(ex_x_, ex_y_, ex_r_, ex_lx_, ex_ly_, ex_xref_, ex_yref_, ex_body_, ex_mat_);
+  add(disk_, ex_lx_, ex_ly_, ex_xref_, ex_yref_, ex_body_, ex_mat_);
   add(cp_lax_, cp_lay_, cp_lbx_, cp_lby_, cp_ax_, cp_ay_, cp_bx_, cp_by_, cp_refx_, cp_refy_, cp_r_, cp_body_, cp_mat_);
   add(ct_a_, ct_b_, ct_pair_, ct_sqrt_meff_, ct_spring_, ct_roll_, ct_out_, bref_begin_, bref_);
   add(old_a_, old_b_, count_, old_spring_, old_roll_, cell_start_, cell_items_, partial_, pair_consts_);
@@ -589,7 +587,7 @@ double World::critical_step() const {
       k = std::max(k, kmax[ex_mat_[e]]);
       ks = std::max(ks, ksmax[ex_mat_[e]]);
       zeta = std::max(zeta, zmax[ex_mat_[e]]);
-      lever = std::max(lever, std::hypot(ex_lx_[e], ex_ly_[e]) + ex_r_[e]);
+      lever = std::max(lever, std::hypot(ex_lx_[e], ex_ly_[e]) + disk_[e].r);
     }
     for (std::uint32_t c = bcap_[b]; c < bcap_[b + 1]; ++c) {
       k = std::max(k, kmax[cp_mat_[c]]);
@@ -646,7 +644,7 @@ void World::prepare() {
       skin_ = def_.skin;
     } else {
       double rmin = std::numeric_limits<double>::infinity();
-      for (double r : ex_r_) rmin = std::min(rmin, r);
+      for (const DiskRecord& d : disk_) rmin = std::min(rmin, d.r);
       skin_ = std::isfinite(rmin) ? 0.4 * rmin : 1e-3;
     }
   }
@@ -661,6 +659,7 @@ void World::prepare() {
     // without work: the balance is rebased over them.
     const double before = balance_started_ ? mechanical_energy_now() : 0.0;
     if (!bond_a_.empty()) bond_forces();
+    write_body_fields();  // velocities may have been set since the elements were placed
     compute_forces(false), gather(false);
     rebase_energy(before);
   }
@@ -681,11 +680,12 @@ void World::prepare() {
 void World::shrink_storage() {
   // Bodies arrive one by one; give back what vector growth over-reserved.
   for (auto* v : {&bx_, &by_, &ba_, &bvx_, &bvy_, &bw_, &bfx_, &bfy_, &btq_, &bm_, &bi_, &binv_m_, &binv_i_, &bex_, &bey_,
-                  &ex_x_, &ex_y_, &ex_r_, &ex_lx_, &ex_ly_, &ex_xref_, &ex_yref_})
+                  &ex_lx_, &ex_ly_, &ex_xref_, &ex_yref_})
     v->shrink_to_fit();
   for (auto* v : {&belem_, &bcap_, &ex_body_}) v->shrink_to_fit();
   bfix_.shrink_to_fit();
   ex_mat_.shrink_to_fit();
+  disk_.shrink_to_fit();
 }
 
 double World::energy_residual() const {
@@ -718,8 +718,8 @@ Status World::step() {
   if (!in_domain) {
     const auto e = static_cast<std::size_t>(bad_element);
     return trip(StopReason::left_domain, "element " + std::to_string(bad_element) + " of body " +
-                                             std::to_string(ex_body_[e]) + " left the domain at (" + fmt(ex_x_[e]) +
-                                             ", " + fmt(ex_y_[e]) + ") m at t = " + fmt(time_) + " s");
+                                             std::to_string(ex_body_[e]) + " left the domain at (" + fmt(disk_[e].x) +
+                                             ", " + fmt(disk_[e].y) + ") m at t = " + fmt(time_) + " s");
   }
   if (need_rebuild_ || std::sqrt(disp2) + growth_ > 0.5 * skin_) rebuild();
   compute_forces(true);
@@ -823,33 +823,38 @@ void World::place_elements(std::size_t chunk, std::size_t b0, std::size_t b1) {
   double max_disp2 = 0;
   int bad = -1;
   const double xmin = def_.xmin, xmax = def_.xmax, ymin = def_.ymin, ymax = def_.ymax;
-  double* __restrict ex = ex_x_.data();
-  double* __restrict ey = ex_y_.data();
+  DiskRecord* __restrict disk = disk_.data();
   const double* __restrict lx = ex_lx_.data();
   const double* __restrict ly = ex_ly_.data();
   const double* __restrict xr = ex_xref_.data();
   const double* __restrict yr = ex_yref_.data();
   for (std::size_t b = b0; b < b1; ++b) {
     const std::uint32_t e0 = belem_[b], e1 = belem_[b + 1];
+    const double x = bx_[b], y = by_[b], vx = bvx_[b], vy = bvy_[b], w = bw_[b];
     if (e1 == e0 + 1 && lx[e0] == 0.0 && ly[e0] == 0.0) {
-      ex[e0] = bx_[b];
-      ey[e0] = by_[b];
+      disk[e0] = {x, y, disk[e0].r, x, y, vx, vy, w};
     } else if (e1 > e0) {
       const double c = std::cos(ba_[b]), s = std::sin(ba_[b]);
-      for (std::uint32_t e = e0; e < e1; ++e) {
-        ex[e] = bx_[b] + c * lx[e] - s * ly[e];
-        ey[e] = by_[b] + s * lx[e] + c * ly[e];
-      }
+      for (std::uint32_t e = e0; e < e1; ++e)
+        disk[e] = {x + c * lx[e] - s * ly[e], y + s * lx[e] + c * ly[e], disk[e].r, x, y, vx, vy, w};
     }
     for (std::uint32_t e = e0; e < e1; ++e) {
-      const double dx = ex[e] - xr[e], dy = ey[e] - yr[e];
+      const double ex = disk[e].x, ey = disk[e].y, dx = ex - xr[e], dy = ey - yr[e];
       max_disp2 = std::max(max_disp2, dx * dx + dy * dy);
-      const bool inside = ex[e] >= xmin && ex[e] <= xmax && ey[e] >= ymin && ey[e] <= ymax;
+      const bool inside = ex >= xmin && ex <= xmax && ey >= ymin && ey <= ymax;
       if (!inside && bad < 0) bad = static_cast<int>(e);
     }
   }
   partial_[chunk].max_disp2 = max_disp2;
   partial_[chunk].bad = bad;
+}
+
+void World::write_body_fields() {
+  for (std::size_t b = 0; b < bx_.size(); ++b)
+    for (std::uint32_t e = belem_[b]; e < belem_[b + 1]; ++e) {
+      DiskRecord& d = disk_[e];
+      d.bx = bx_[b], d.by = by_[b], d.vx = bvx_[b], d.vy = bvy_[b], d.w = bw_[b];
+    }
 }
 
 double World::update_positions(bool& in_domain, int& bad_element, bool bodies_placed) {

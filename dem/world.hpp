@@ -32,6 +32,28 @@ void set_kernel_isa(KernelIsa isa);
 KernelIsa kernel_isa();  // the one in use
 bool kernel_isa_supported(KernelIsa isa);
 
+// A disk element as the disk-disk force pass reads it, in one cache line: its centre and
+// radius, and its body's centre, velocity and angular velocity as of the last placement
+// (the body fields are copies, written when the elements are placed each step).
+struct alignas(64) DiskRecord {
+  double x, y, r;     // world centre and radius, m
+  double bx, by;      // the body's centre, m
+  double vx, vy, w;   // the body's velocity (m/s) and angular velocity (rad/s)
+};
+static_assert(sizeof(DiskRecord) == 8 * sizeof(double), "the AVX-512 pass loads a record as 8 doubles");
+
+// One field of the disks' records, read like an array.
+class DiskField {
+ public:
+  DiskField(const double* first, std::size_t n) : p_(first), n_(n) {}
+  double operator[](std::size_t e) const { return p_[8 * e]; }
+  std::size_t size() const { return n_; }
+
+ private:
+  const double* p_;
+  std::size_t n_;
+};
+
 struct Status {
   StopReason reason = StopReason::none;
   std::string message;  // says what tripped, where and by how much
@@ -186,7 +208,7 @@ class World {
 
   // Observation (read-only).
   int body_count() const { return static_cast<int>(bx_.size()); }
-  int element_count() const { return static_cast<int>(ex_x_.size()); }
+  int element_count() const { return static_cast<int>(disk_.size()); }
   int capsule_count() const { return static_cast<int>(cp_r_.size()); }
   int bond_count() const { return static_cast<int>(bond_a_.size()); }
   // Substeps per step for the bonded bodies (1 without bonds); known after prepare().
@@ -214,9 +236,9 @@ class World {
   std::span<const double> body_force_x() const { return bex_; }
   std::span<const double> body_force_y() const { return bey_; }
   std::span<const double> body_inertia() const { return bi_; }
-  std::span<const double> element_x() const { return ex_x_; }
-  std::span<const double> element_y() const { return ex_y_; }
-  std::span<const double> element_r() const { return ex_r_; }
+  DiskField element_x() const { return {disk_.empty() ? nullptr : &disk_[0].x, disk_.size()}; }
+  DiskField element_y() const { return {disk_.empty() ? nullptr : &disk_[0].y, disk_.size()}; }
+  DiskField element_r() const { return {disk_.empty() ? nullptr : &disk_[0].r, disk_.size()}; }
   std::span<const std::uint32_t> element_body() const { return ex_body_; }
   std::span<const std::uint32_t> capsule_body() const { return cp_body_; }
   std::uint8_t body_fix(int b) const { return bfix_[static_cast<std::size_t>(b)]; }
@@ -247,6 +269,7 @@ class World {
   double chosen_step(double crit) const;
   void integrate_first_half(double& fixed_work, bool& finite);
   void place_elements(std::size_t chunk, std::size_t b0, std::size_t b1);
+  void write_body_fields();  // the body fields of every disk record, from the bodies
   double update_positions(bool& in_domain, int& bad_element, bool bodies_placed);
   void rebuild();
   void compute_forces(bool update_history);
@@ -285,7 +308,7 @@ class World {
   std::vector<std::pair<std::uint32_t, ServoDef>> servos_;  // sorted by body
 
   // Disk elements (in the neighbour grid).
-  std::vector<double> ex_x_, ex_y_, ex_r_;  // world centre, radius, m
+  std::vector<DiskRecord> disk_;
   std::vector<double> ex_lx_, ex_ly_;       // offset from the body centre at angle 0, m
   std::vector<double> ex_xref_, ex_yref_;   // centre at the last rebuild, m
   std::vector<std::uint32_t> ex_body_;

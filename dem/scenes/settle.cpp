@@ -14,7 +14,8 @@ double kinetic_ratio(const World& w) {
   const Energy& e = w.energy();
   const double ke = e.kinetic_translational + e.kinetic_rotational;
   double rsum = 0;
-  for (double r : w.element_r()) rsum += r;
+  const auto r = w.element_r();
+  for (std::size_t e = 0; e < r.size(); ++e) rsum += r[e];
   const double d = w.element_count() > 0 ? 2.0 * rsum / w.element_count() : 0.0;
   const double g = std::hypot(w.def().gx, w.def().gy);
   double lift = 0;
