@@ -2,6 +2,7 @@
 // capsules, and the merge that carries tangential history across rebuilds.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "dem/geometry.hpp"
 #include "dem/world.hpp"
@@ -45,11 +46,30 @@ void World::grid_dims(double h) {
   ny_ = std::max(1, static_cast<int>(std::ceil(hgt / h)));
 }
 
+double World::automatic_skin() const {
+  double rmin = std::numeric_limits<double>::infinity();
+  for (const DiskRecord& d : disk_) rmin = std::min(rmin, d.r);
+  if (!std::isfinite(rmin)) return 1e-3;
+  // The fastest point of any element or capsule end: |v| + |w| x its distance from the centre.
+  double vmax = 0;
+  for (std::size_t b = 0; b < bx_.size(); ++b) {
+    const double v = std::hypot(bvx_[b], bvy_[b]), w = std::fabs(bw_[b]);
+    double lever = 0;
+    for (std::uint32_t e = belem_[b]; e < belem_[b + 1]; ++e) lever = std::max(lever, std::hypot(ex_lx_[e], ex_ly_[e]));
+    for (std::uint32_t c = bcap_[b]; c < bcap_[b + 1]; ++c)
+      lever = std::max({lever, std::hypot(cp_lax_[c], cp_lay_[c]), std::hypot(cp_lbx_[c], cp_lby_[c])});
+    vmax = std::max(vmax, v + w * lever);
+  }
+  const double skin = 2.0 * vmax * dt_ * kSkinSteps;
+  return skin >= kSkinMin * rmin ? std::min(skin, kSkinMax * rmin) : kSkinMin * rmin;  // NaN speeds: the narrow end
+}
+
 void World::rebuild() {
   const std::size_t ne = disk_.size();
   const DiskRecord* disk = disk_.data();
   double rmax = 0;
   for (const DiskRecord& d : disk_) rmax = std::max(rmax, d.r);
+  if (def_.skin == 0) skin_ = automatic_skin();
   grid_dims(std::max(2.0 * rmax + skin_, 1e-12));
   const auto cell_of = [&](double x, double y) {
     // Clamped as doubles: a far-away (or non-finite) coordinate must not overflow the cast.

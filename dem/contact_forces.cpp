@@ -2,6 +2,7 @@
 // every body gathers its contacts in a fixed order (bit-identical for any thread count).
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #include <immintrin.h>
@@ -555,13 +556,15 @@ void World::gather(bool kick) {
     for (std::size_t b = b0; b < b1; ++b) {
       double fx = 0, fy = 0, tq = 0;
       for (std::uint32_t r = rbegin[b]; r < rbegin[b + 1]; ++r) {
-        // Without a branch on the side (it alternates at random): side b takes -f, which is
-        // the same bits as subtracting f.
+        // Without a branch on the side: side b takes -f (the same bits as subtracting f),
+        // by flipping the sign bit. (A multiplication by +-1 was compiled into a branch, and
+        // the branch mispredicts where a body's refs change side: 20 % of the step on a
+        // 100,000-disk bed.)
         const ContactOut& o = out[refs[r] >> 1];
         const std::uint32_t side = refs[r] & 1u;
-        const double sign = side ? -1.0 : 1.0;
-        fx += sign * o.fx;
-        fy += sign * o.fy;
+        const std::uint64_t flip = std::uint64_t{side} << 63;
+        fx += std::bit_cast<double>(std::bit_cast<std::uint64_t>(o.fx) ^ flip);
+        fy += std::bit_cast<double>(std::bit_cast<std::uint64_t>(o.fy) ^ flip);
         tq += o.t[side];
       }
       ofx[b] = fx;

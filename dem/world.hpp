@@ -67,7 +67,7 @@ struct WorldDef {
   MassModel mass_model = MassModel::disk;
   double dt_safety = 0.2;  // dt = dt_safety x critical step when dt is 0; must be <= 1
   double dt = 0.0;         // s; 0 = from dt_safety. A step above the critical one is refused.
-  double skin = 0.0;       // Verlet skin, m; 0 = 0.4 x the smallest disk radius
+  double skin = 0.0;       // Verlet skin, m; 0 = automatic (World::automatic_skin)
   double max_overlap_ratio = 0.5;  // guard: overlap / smaller radius
   bool check_energy = true;        // guard: mechanical energy may not grow beyond the work put in
   double energy_tolerance = 0.2;   // ... by more than this fraction of the energy in play
@@ -187,8 +187,16 @@ class World {
   // The step from the next step on: safety x the critical step (0 < safety <= 1), replacing a
   // step given in WorldDef::dt. Settling beds, whose motion nobody measures, may take long steps.
   void set_dt_safety(double safety);
-  // Verlet skin from the next step on, m (0 = 0.4 x the smallest disk radius, kept if set).
+  // Verlet skin from the next step on, m (0 = automatic, kept if set).
   void set_skin(double skin);
+  // The automatic skin, chosen at every neighbour rebuild: wide enough that the fastest
+  // element or capsule end, at its speed now, takes kSkinSteps steps to cross half of it,
+  // within [kSkinMin, kSkinMax] x the smallest disk radius. A bed at rest takes the narrow
+  // end (fewer candidate pairs to evaluate every step), a fast scene the wide end (fewer
+  // rebuilds). Every skin gives the same forces: the list is rebuilt before any element
+  // has crossed half of it.
+  static constexpr double kSkinSteps = 100, kSkinMin = 0.05, kSkinMax = 0.4;
+  double automatic_skin() const;
   // Turns the energy-growth guard off (e.g. while radii grow, which puts in elastic energy
   // that is not work) and on again; switching it on restarts the energy balance.
   void set_energy_guard(bool on);
@@ -382,7 +390,7 @@ class World {
   bool forces_valid_ = false;
   bool need_rebuild_ = true;
   bool rolling_on_ = false;
-  double dt_ = 0, dt_crit_ = 0, skin_ = 0;
+  double dt_ = 0, dt_crit_ = 0, skin_ = 0;  // skin_: the one the contact list was built with
   double growth_ = 0;  // largest radius growth since the last rebuild, m
   double time_ = 0;
   Energy energy_;

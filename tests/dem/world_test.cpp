@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 #include <tuple>
@@ -409,6 +410,28 @@ TEST(World, ServoWallHoldsItsTargetForce) {
   EXPECT_NEAR(w.body_fy()[lid], 5.0, 0.01);
 }
 
+// Where a world's disks are, and how far the one that moved most has gone since, in units of
+// the smallest radius.
+struct Placement {
+  std::vector<double> x, y;
+  double rmin = 0;
+};
+Placement placement(const World& w) {
+  Placement p;
+  p.rmin = std::numeric_limits<double>::infinity();
+  for (int e = 0; e < w.element_count(); ++e) {
+    p.x.push_back(w.element_x()[e]);
+    p.y.push_back(w.element_y()[e]);
+    p.rmin = std::min(p.rmin, w.element_r()[e]);
+  }
+  return p;
+}
+double largest_move(const Placement& p, const World& w) {
+  double d = 0;
+  for (std::size_t e = 0; e < p.x.size(); ++e) d = std::max(d, std::hypot(w.element_x()[e] - p.x[e], w.element_y()[e] - p.y[e]));
+  return d / p.rmin;
+}
+
 // The benchmark's disk bed is at rest when it is handed over, with the overlaps its weight
 // makes and no more (a bed grown by radius expansion kept overlaps of a few per cent of a
 // radius, and expanded through every run on it), and it stays put while it runs.
@@ -425,14 +448,17 @@ TEST(DenseBed, DisksAreSettledAndStayPut) {
   const double touching = static_cast<double>(w.counters().touching) / w.element_count();
   EXPECT_GT(touching, 1.5);  // a contact network (a settled bed of disks: 1.75)
   EXPECT_LT(w.counters().max_overlap_ratio, 1e-3);
-  const std::int64_t rebuilds = w.counters().rebuilds;
+  const Placement before = placement(w);
   ASSERT_TRUE(w.run(5000).ok());
   EXPECT_NEAR(static_cast<double>(w.counters().touching) / w.element_count(), touching, 0.02 * touching);
-  EXPECT_LE(w.counters().rebuilds - rebuilds, 5);  // the old bed rebuilt every 66 steps
+  // In the old bed some disk moved a fifth of the smallest radius every 66 steps (half the
+  // skin of the time: it rebuilt every 66 steps). Measured here: 0.18 over the 5,000.
+  EXPECT_LT(largest_move(before, w), 0.5) << "of the smallest radius";
   EXPECT_LT(scenes::kinetic_ratio(w), 1e-3);
   // Issue 2's memory budget, with the contact list and its history: 400 bytes per element.
   // The old list of a rebuild is released after its history is merged (it held 16 bytes per
-  // contact more, 394 bytes per element in all); measured here: 354.
+  // contact more). Measured here: 382 (the disk records take 40 bytes more than the three
+  // arrays they replaced, the automatic skin's shorter list saves some of it back).
   const double bytes = static_cast<double>(w.memory_bytes()) / w.element_count();
   EXPECT_LT(bytes, 400);
 }
@@ -452,10 +478,10 @@ TEST(DenseBed, ClumpsAtRestAreSettledAndStayPut) {
   EXPECT_EQ(w.element_count(), 3 * (w.body_count() - 3));  // 3-disk clumps, three walls
   EXPECT_LT(scenes::kinetic_ratio(w), 1e-4);
   EXPECT_LT(scenes::unbalanced_force_ratio(w), 1e-2);
-  const std::int64_t rebuilds = w.counters().rebuilds;
+  const Placement before = placement(w);
   const double touching = static_cast<double>(w.counters().touching);
   ASSERT_TRUE(w.run(5000).ok()) << w.status().message;
-  EXPECT_LE(w.counters().rebuilds - rebuilds, 2);
+  EXPECT_LT(largest_move(before, w), 0.5) << "of the smallest radius";  // measured: 0.10
   EXPECT_NEAR(static_cast<double>(w.counters().touching), touching, 0.03 * touching);
 }
 
