@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "db/store.hpp"
+#include "dem/scenes/grains.hpp"
 #include "dem/text.hpp"
 #include "fitting/mohr_coulomb.hpp"
 #include "runner/fidelity.hpp"
@@ -95,23 +96,27 @@ class Section {
   std::string name_, source_;
 };
 
-// The least-squares surface: terms in the factors the design varies.
+// The least-squares surface: terms in the factors the design varies, and an offset for each
+// shape set after the first (a categorical factor: its indicator).
 struct Surface {
   std::vector<std::string> names;
   bool mu2 = false, roll = false, ratio = false;
-  std::vector<double> row(double mu, double mu_r, double kn_ks) const {
+  int shape_sets = 1;
+  std::vector<double> row(double mu, double mu_r, double kn_ks, int shape_set) const {
     std::vector<double> r{1.0, mu};
     if (mu2) r.push_back(mu * mu);
     if (roll) r.push_back(mu_r);
     if (ratio) r.push_back(std::log(kn_ks));
+    for (int k = 1; k < shape_sets; ++k) r.push_back(shape_set == k ? 1.0 : 0.0);
     return r;
   }
+  std::vector<double> row(const CalibrationPoint& p) const { return row(p.friction, p.rolling_friction, p.kn_ks, p.shape_set); }
   std::vector<double> fit(const std::vector<CalibrationPoint>& d, double CalibrationPoint::*y) const {
-    const std::size_t k = row(0, 0, 1).size();
+    const std::size_t k = row(0, 0, 1, 0).size();
     Eigen::MatrixXd a(static_cast<Eigen::Index>(d.size()), static_cast<Eigen::Index>(k));
     Eigen::VectorXd b(static_cast<Eigen::Index>(d.size()));
     for (std::size_t i = 0; i < d.size(); ++i) {
-      const std::vector<double> r = row(d[i].friction, d[i].rolling_friction, d[i].kn_ks);
+      const std::vector<double> r = row(d[i]);
       for (std::size_t j = 0; j < k; ++j) a(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = r[j];
       b(static_cast<Eigen::Index>(i)) = d[i].*y;
     }
@@ -144,6 +149,7 @@ class Runner {
       bo.kn = p.kn;
       bo.ks = p.kn / p.kn_ks;
       bo.rolling_friction = p.rolling_friction;
+      if (bo.shape_model == "clump") bo.shapes = spec_.shape_sets[static_cast<std::size_t>(p.shape_set)];
       bo.seed = seed;
       const dem::scenes::BedSpec bs = dem::scenes::biaxial_sample_spec(spec_.test, bed_spec(bo, bed_gravity_));
       for (double s3 : spec_.sigma3) {
@@ -159,7 +165,7 @@ class Runner {
           ++p.reused;
         } else {
           if (progress_)
-            progress_("mu " + num(p.friction) + ", kn " + num(p.kn) + ", kn/ks " + num(p.kn_ks) +
+            progress_((spec_.shape_sets.size() > 1 ? "shapes " + p.shapes + ", " : std::string()) + "mu " + num(p.friction) + ", kn " + num(p.kn) + ", kn/ks " + num(p.kn_ks) +
                       (p.rolling_friction > 0 ? ", mu_r " + num(p.rolling_friction) : "") + ", seed " + std::to_string(seed) +
                       ", sigma3 " + num(s3) + " Pa");
           const auto t1 = std::chrono::steady_clock::now();
@@ -240,6 +246,12 @@ class Runner {
 
 }  // namespace
 
+std::string shape_set_name(const std::vector<std::string>& set) {
+  std::string out;
+  for (const std::string& n : set) out += (out.empty() ? "" : "+") + n;
+  return out;
+}
+
 CalibrationSpec parse_calibration(const std::string& text, const std::string& source) {
   toml::table root;
   try {
@@ -290,7 +302,7 @@ CalibrationSpec parse_calibration(const std::string& text, const std::string& so
   s.cohesion = tg.number("cohesion", 0, -1e9, 1e9, "Pa");
   s.friction_angle = tg.number("friction_angle", 0, 0.1, 80, "degrees");
   s.e50 = tg.number("e50", 0, 0, 1e12, "Pa");
-  const Section se(root["search"].as_table(), "search", source, {"friction", "kn", "kn_ks", "rolling_friction"});
+  const Section se(root["search"].as_table(), "search", source, {"friction", "kn", "kn_ks", "rolling_friction", "shapes"});
   s.friction = se.numbers("friction", s.friction, 0, 10, "");
   if (s.friction.size() < 2) se.fail(se.node("friction"), "search.friction needs two or more values to find the friction that fits");
   s.kn = se.numbers("kn", s.kn, 1, 1e13, "N/m per m");
@@ -298,6 +310,35 @@ CalibrationSpec parse_calibration(const std::string& text, const std::string& so
   s.rolling_friction = se.numbers("rolling_friction", s.rolling_friction, 0, 10, "");
   if (s.bed.shape_model == "clump" && (s.rolling_friction.size() > 1 || s.rolling_friction[0] > 0))
     se.fail(se.node("rolling_friction"), "search.rolling_friction is for shape_model = \"disk\" (clumps resist rolling by their shape)");
+  if (const toml::node* n = se.node("shapes")) {
+    if (s.bed.shape_model != "clump")
+      se.fail(n, "search.shapes is for shape_model = \"clump\" (disks have no shape to choose)");
+    const toml::array* sets = n->as_array();
+    const std::string form = "search.shapes must be a list of shape sets, each a list of built-in template names, e.g. [[\"lobe1\", \"lobe2\"], [\"lobe3\", \"lobe4\"]]";
+    if (!sets || sets->empty()) se.fail(n, form);
+    s.shape_sets.clear();
+    for (const toml::node& set : *sets) {
+      const toml::array* names = set.as_array();
+      if (!names || names->empty()) se.fail(&set, form);
+      std::vector<std::string> v;
+      for (const toml::node& name : *names) {
+        const auto t = name.as_string();
+        if (!t) se.fail(&name, form);
+        try {
+          dem::scenes::builtin_shape(t->get());
+        } catch (const std::invalid_argument& e) {
+          se.fail(&name, "search.shapes: " + std::string(e.what()));
+        }
+        if (t->get() == "disk") se.fail(&name, "search.shapes: 'disk' is not a clump (shape_model = \"disk\" runs disks)");
+        if (std::find(v.begin(), v.end(), t->get()) != v.end()) se.fail(&name, "search.shapes: '" + t->get() + "' is listed twice in one set");
+        v.push_back(t->get());
+      }
+      for (const auto& other : s.shape_sets)
+        if (std::is_permutation(other.begin(), other.end(), v.begin(), v.end()))
+          se.fail(&set, "search.shapes: the set " + shape_set_name(v) + " is listed twice");
+      s.shape_sets.push_back(std::move(v));
+    }
+  }
   std::sort(s.friction.begin(), s.friction.end());
   dem::scenes::validate(s.test);
   return s;
@@ -316,38 +357,49 @@ CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_p
   db::Store store = db::Store::open(db_path, true);
   Runner runner(spec, store, threads, progress);
   CalibrationResult out;
-  for (double mu : spec.friction)
-    for (double kn : spec.kn)
-      for (double ratio : spec.kn_ks)
-        for (double mu_r : spec.rolling_friction) {
-          CalibrationPoint p;
-          p.friction = mu, p.kn = kn, p.kn_ks = ratio, p.rolling_friction = mu_r;
-          // A point whose test cannot run is left out, said, and the surface made of the rest;
-          // its finished tests stay in the store.
-          try {
-            out.design.push_back(runner.run(p));
-          } catch (const std::runtime_error& e) {
-            out.failed.push_back("mu " + num(mu) + ", kn " + num(kn) + ", kn/ks " + num(ratio) +
-                                 (mu_r > 0 ? ", mu_r " + num(mu_r) : "") + ": " + e.what());
-            if (progress) progress("left out: " + out.failed.back());
-            continue;
+  const bool clumps = spec.bed.shape_model == "clump";
+  const int sets = clumps ? static_cast<int>(spec.shape_sets.size()) : 1;
+  const auto set_name = [&](int k) { return clumps ? shape_set_name(spec.shape_sets[static_cast<std::size_t>(k)]) : std::string("disk"); };
+  for (int set = 0; set < sets; ++set)
+    for (double mu : spec.friction)
+      for (double kn : spec.kn)
+        for (double ratio : spec.kn_ks)
+          for (double mu_r : spec.rolling_friction) {
+            CalibrationPoint p;
+            p.friction = mu, p.kn = kn, p.kn_ks = ratio, p.rolling_friction = mu_r;
+            p.shape_set = set, p.shapes = set_name(set);
+            // A point whose test cannot run is left out, said, and the surface made of the rest;
+            // its finished tests stay in the store.
+            try {
+              out.design.push_back(runner.run(p));
+            } catch (const std::runtime_error& e) {
+              out.failed.push_back((sets > 1 ? "shapes " + p.shapes + ", " : std::string()) + "mu " + num(mu) + ", kn " +
+                                   num(kn) + ", kn/ks " + num(ratio) + (mu_r > 0 ? ", mu_r " + num(mu_r) : "") + ": " + e.what());
+              if (progress) progress("left out: " + out.failed.back());
+              continue;
+            }
+            out.tests_run += out.design.back().tests - out.design.back().reused;
+            out.tests_reused += out.design.back().reused;
           }
-          out.tests_run += out.design.back().tests - out.design.back().reused;
-          out.tests_reused += out.design.back().reused;
-        }
   std::set<double> frictions;
-  for (const CalibrationPoint& p : out.design) frictions.insert(p.friction);
-  if (frictions.size() < 2)
-    throw std::runtime_error("calibrate: fewer than two frictions of the design ran (" + std::to_string(out.failed.size()) +
-                             " points left out; the first: " + (out.failed.empty() ? "" : out.failed.front()) + ")");
+  std::vector<std::set<double>> frictions_of(static_cast<std::size_t>(sets));
+  for (const CalibrationPoint& p : out.design) frictions.insert(p.friction), frictions_of[static_cast<std::size_t>(p.shape_set)].insert(p.friction);
+  for (int set = 0; set < sets; ++set)
+    if (frictions_of[static_cast<std::size_t>(set)].size() < 2)
+      throw std::runtime_error("calibrate: fewer than two frictions of the design ran" +
+                               (sets > 1 ? " for the shapes " + set_name(set) : std::string()) + " (" +
+                               std::to_string(out.failed.size()) + " points left out; the first: " +
+                               (out.failed.empty() ? "" : out.failed.front()) + ")");
   Surface sf;
   sf.mu2 = frictions.size() >= 3;
   sf.roll = spec.rolling_friction.size() >= 2;
   sf.ratio = spec.kn_ks.size() >= 2;
+  sf.shape_sets = sets;
   out.terms = {"1", "mu"};
   if (sf.mu2) out.terms.push_back("mu^2");
   if (sf.roll) out.terms.push_back("mu_r");
   if (sf.ratio) out.terms.push_back("ln(kn/ks)");
+  for (int set = 1; set < sets; ++set) out.terms.push_back("shapes=" + set_name(set));
   out.phi_coef = sf.fit(out.design, &CalibrationPoint::friction_angle);
   out.pi_c_coef = sf.fit(out.design, &CalibrationPoint::pi_c);
   const bool stiff = spec.e50 > 0;
@@ -359,26 +411,40 @@ CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_p
   }
   double ss = 0;
   for (const CalibrationPoint& p : out.design) {
-    const double e = Surface::eval(out.phi_coef, sf.row(p.friction, p.rolling_friction, p.kn_ks)) - p.friction_angle;
+    const double e = Surface::eval(out.phi_coef, sf.row(p)) - p.friction_angle;
     ss += e * e;
   }
   out.phi_rmse = std::sqrt(ss / static_cast<double>(out.design.size()));
 
-  // phi(mu) at the other factors' first values, solved for the target inside the design's range.
+  // phi(mu) at the other factors' first values, solved for the target inside the design's
+  // range: the first shape set (in the file's order) whose surface reaches it.
   const double mu_r = spec.rolling_friction.front(), ratio = spec.kn_ks.front();
-  const auto phi_at = [&](double mu) { return Surface::eval(out.phi_coef, sf.row(mu, mu_r, ratio)); };
   const double lo = *frictions.begin(), hi = *frictions.rbegin();
-  const double flo = phi_at(lo) - spec.friction_angle, fhi = phi_at(hi) - spec.friction_angle;
-  if ((flo > 0 && fhi > 0) || (flo < 0 && fhi < 0)) {
-    double best_mu = lo, best_phi = phi_at(lo);
+  int set = -1;
+  std::string ranges;
+  for (int k = 0; k < sets && set < 0; ++k) {
+    const double flo = Surface::eval(out.phi_coef, sf.row(lo, mu_r, ratio, k)) - spec.friction_angle;
+    const double fhi = Surface::eval(out.phi_coef, sf.row(hi, mu_r, ratio, k)) - spec.friction_angle;
+    if ((flo > 0 && fhi > 0) || (flo < 0 && fhi < 0)) {
+      ranges += (ranges.empty() ? "" : "; ") + (sets > 1 ? "shapes " + set_name(k) + ": " : std::string()) +
+                num(flo + spec.friction_angle) + " to " + num(fhi + spec.friction_angle) + " deg";
+      continue;
+    }
+    set = k;
+  }
+  if (set < 0) {
+    double best_mu = lo, best_phi = -1e300;
+    std::string best_set;
     for (const CalibrationPoint& p : out.design)
-      if (p.friction_angle > best_phi) best_phi = p.friction_angle, best_mu = p.friction;
-    out.unreachable = "friction_angle " + num(spec.friction_angle) + " deg lies outside what the design reaches (" +
-                      num(phi_at(lo)) + " to " + num(phi_at(hi)) + " deg on the surface for friction " + num(lo) + " to " +
-                      num(hi) + "; the most measured: " + num(best_phi) + " deg at friction " + num(best_mu) +
-                      "): widen search.friction, or change what friction does not set (the clump shapes, or disks with rolling resistance)";
+      if (p.friction_angle > best_phi) best_phi = p.friction_angle, best_mu = p.friction, best_set = p.shapes;
+    out.unreachable = "friction_angle " + num(spec.friction_angle) + " deg lies outside what the design reaches (" + ranges +
+                      " on the surface for friction " + num(lo) + " to " + num(hi) + "; the most measured: " + num(best_phi) +
+                      " deg at friction " + num(best_mu) + (sets > 1 ? " with shapes " + best_set : std::string()) +
+                      "): widen search.friction, or change what friction does not set (search.shapes: more angular clumps, or disks with rolling resistance)";
     return out;
   }
+  const auto phi_at = [&](double mu) { return Surface::eval(out.phi_coef, sf.row(mu, mu_r, ratio, set)); };
+  const double flo = phi_at(lo) - spec.friction_angle, fhi = phi_at(hi) - spec.friction_angle;
   // Bisection on the sign change (a target on a design end is found there).
   double a = lo, b = hi;
   const bool rising = fhi >= flo;
@@ -392,7 +458,8 @@ CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_p
   prop.friction = mu_star;
   prop.kn_ks = ratio;
   prop.rolling_friction = mu_r;
-  const std::vector<double> row = sf.row(prop.friction, mu_r, ratio);
+  prop.shape_set = set, prop.shapes = set_name(set);
+  const std::vector<double> row = sf.row(prop);
   prop.kn = spec.kn.front();
   if (stiff) {
     const double pi_e = Surface::eval(out.pi_e_coef, row);

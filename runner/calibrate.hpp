@@ -11,7 +11,8 @@
 //   Pi_c = c / sigma_ref     strength group: cohesion over the reference confining pressure
 //   Pi_3 = kn / ks           stiffness ratio
 //   Pi_4 = mu                friction (and mu_r, rolling friction, for disks)
-// plus phi, dimensionless already. With sigma_ref / kn small (rigid grains), phi, Pi_c and
+// plus phi, dimensionless already, and for clumps the shape set, a categorical factor (each
+// set after the first adds an offset to the surface). With sigma_ref / kn small (rigid grains), phi, Pi_c and
 // Pi_E depend on Pi_3 and Pi_4 only: the surface is fitted in them, and kn follows from the
 // E50 target as kn = E50 / Pi_E.
 #pragma once
@@ -37,7 +38,14 @@ struct CalibrationSpec {
   double cohesion = 0, friction_angle = 0, e50 = 0;  // Pa, degrees, Pa
   // The design: every combination of these is a point.
   std::vector<double> friction{0.1, 0.3, 0.6}, kn{5e7}, kn_ks{1.0}, rolling_friction{0.0};
+  // Shape sets (clumps): each a list of built-in templates the grains are drawn from, as
+  // --shapes takes them. A factor of the design like the others, but categorical: the surface
+  // gets one offset per set after the first.
+  std::vector<std::vector<std::string>> shape_sets{BedOptions{}.shapes};
 };
+
+// A shape set as it is printed and stored: its template names joined by '+'.
+std::string shape_set_name(const std::vector<std::string>& set);
 
 // Throws std::invalid_argument naming the file, line and key.
 CalibrationSpec parse_calibration(const std::string& text, const std::string& source);
@@ -45,6 +53,8 @@ CalibrationSpec load_calibration(const std::string& path);
 
 struct CalibrationPoint {
   double friction = 0, kn = 0, kn_ks = 1, rolling_friction = 0;
+  int shape_set = 0;   // index into CalibrationSpec::shape_sets
+  std::string shapes;  // its name (shape_set_name)
   // Measured: Mohr-Coulomb through every test's peak (all pressures and seeds), E50 at the
   // reference pressure (mean over the seeds), and the groups.
   double cohesion = 0, cohesion_se = 0, friction_angle = 0, friction_angle_se = 0, e50 = 0;
@@ -57,7 +67,7 @@ struct CalibrationResult {
   std::vector<CalibrationPoint> design;
   std::vector<std::string> failed;         // design points left out, with why
   // The surface: phi, Pi_c and Pi_E as least-squares polynomials in the design's factors.
-  std::vector<std::string> terms;          // "1", "mu", "mu^2", "mu_r", "ln(kn/ks)"
+  std::vector<std::string> terms;          // "1", "mu", "mu^2", "mu_r", "ln(kn/ks)", "shapes=SET"
   std::vector<double> phi_coef, pi_c_coef, pi_e_coef;
   double phi_rmse = 0;                     // of the surface at the design points, degrees
   CalibrationPoint proposed;               // the parameters that hit the targets on the surface ...

@@ -26,6 +26,7 @@ void point_json(Json& j, const CalibrationPoint& p) {
       .field("kn_N_per_m_per_m", p.kn)
       .field("kn_ks", p.kn_ks)
       .field("rolling_friction", p.rolling_friction)
+      .field("shapes", p.shapes)
       .field("cohesion_Pa", p.cohesion)
       .field("cohesion_se_Pa", p.cohesion_se)
       .field("friction_angle_deg", p.friction_angle)
@@ -39,9 +40,11 @@ void point_json(Json& j, const CalibrationPoint& p) {
       .end_object();
 }
 
-std::string point_line(const CalibrationPoint& p) {
-  char b[300];
-  std::snprintf(b, sizeof b, "  mu %-6.4g kn %-9.3g kn/ks %-5.3g%s  phi %6.2f deg  c %8.4g kPa  E50 %8.4g MPa  (%d tests, %d reused, %.0f s)",
+// with_shapes: the design has more than one shape set, so each line names its own.
+std::string point_line(const CalibrationPoint& p, bool with_shapes) {
+  char b[400];
+  std::snprintf(b, sizeof b, "  %smu %-6.4g kn %-9.3g kn/ks %-5.3g%s  phi %6.2f deg  c %8.4g kPa  E50 %8.4g MPa  (%d tests, %d reused, %.0f s)",
+                with_shapes ? ("shapes " + p.shapes + "  ").c_str() : "",
                 p.friction, p.kn, p.kn_ks, p.rolling_friction > 0 ? (" mu_r " + std::to_string(p.rolling_friction)).c_str() : "",
                 p.friction_angle, p.cohesion / 1e3, p.e50 / 1e6, p.tests, p.reused, p.seconds);
   return b;
@@ -93,12 +96,12 @@ void run_calibrate(const CalibrateCommand& c) {
   j.end_object();
   if (!c.out.empty()) {
     fs::create_directories(c.out);
-    std::string csv = "friction,kn,kn_ks,rolling_friction,cohesion_Pa,cohesion_se_Pa,friction_angle_deg,friction_angle_se_deg,e50_Pa,pi_e,pi_c\n";
+    std::string csv = "shapes,friction,kn,kn_ks,rolling_friction,cohesion_Pa,cohesion_se_Pa,friction_angle_deg,friction_angle_se_deg,e50_Pa,pi_e,pi_c\n";
     for (const CalibrationPoint& p : r.design) {
       char line[400];
-      std::snprintf(line, sizeof line, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", p.friction, p.kn, p.kn_ks,
+      std::snprintf(line, sizeof line, ",%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", p.friction, p.kn, p.kn_ks,
                     p.rolling_friction, p.cohesion, p.cohesion_se, p.friction_angle, p.friction_angle_se, p.e50, p.pi_e, p.pi_c);
-      csv += line;
+      csv += p.shapes + line;
     }
     write_file_atomic(fs::path(c.out) / "design.csv", csv);
     write_file_atomic(fs::path(c.out) / "calibration.json", j.str() + "\n");
@@ -113,7 +116,8 @@ void run_calibrate(const CalibrateCommand& c) {
   std::printf("kPa, %zu seed(s)\n  targets: c %.4g kPa, phi %.2f deg", spec.seeds.size(), spec.cohesion / 1e3, spec.friction_angle);
   if (spec.e50 > 0) std::printf(", E50 %.4g MPa", spec.e50 / 1e6);
   std::printf("\ndesign (Mohr-Coulomb through every peak; E50 at the reference pressure):\n");
-  for (const CalibrationPoint& p : r.design) std::printf("%s\n", point_line(p).c_str());
+  const bool sets = spec.shape_sets.size() > 1 && spec.bed.shape_model == "clump";
+  for (const CalibrationPoint& p : r.design) std::printf("%s\n", point_line(p, sets).c_str());
   for (const std::string& f : r.failed) std::printf("  left out: %s\n", f.c_str());
   std::printf("surface: phi = ");
   for (std::size_t k = 0; k < r.terms.size(); ++k) std::printf("%s%.4g %s", k ? " + " : "", r.phi_coef[k], r.terms[k].c_str());
@@ -123,11 +127,12 @@ void run_calibrate(const CalibrateCommand& c) {
     g_exit_code = 1;
     return;
   }
-  std::printf("proposed: mu %.4g, kn %.4g N/m per m, kn/ks %.3g%s\n", r.proposed.friction, r.proposed.kn, r.proposed.kn_ks,
+  std::printf("proposed: %smu %.4g, kn %.4g N/m per m, kn/ks %.3g%s\n", sets ? ("shapes " + r.proposed.shapes + ", ").c_str() : "",
+              r.proposed.friction, r.proposed.kn, r.proposed.kn_ks,
               r.proposed.rolling_friction > 0 ? (", mu_r " + std::to_string(r.proposed.rolling_friction)).c_str() : "");
   std::printf("  predicted: phi %.2f deg, c %.4g kPa", r.predicted_friction_angle, r.predicted_cohesion / 1e3);
   if (std::isfinite(r.predicted_e50)) std::printf(", E50 %.4g MPa", r.predicted_e50 / 1e6);
-  std::printf("\nverified by a fresh run:\n%s\n", point_line(r.achieved).c_str());
+  std::printf("\nverified by a fresh run:\n%s\n", point_line(r.achieved, sets).c_str());
   const auto se = [](double v) { return std::isfinite(v) ? " ± " + std::to_string(v).substr(0, 6) : std::string(); };
   std::printf("  achieved phi %.2f%s deg against %.2f; c %.4g%s kPa against %.4g", r.achieved.friction_angle,
               se(r.achieved.friction_angle_se).c_str(), spec.friction_angle, r.achieved.cohesion / 1e3,
@@ -143,16 +148,19 @@ void add_calibrate_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "calibrate",
       "Find the contact micro-parameters that give a soil's strength (PAPER.md §2.3): biaxial tests over a\n"
-      "design of friction mu, stiffness kn, kn/ks (and rolling friction for disks) at several confining\n"
-      "pressures; the Mohr-Coulomb c and phi of each point; a least-squares surface of phi, c / sigma_ref and\n"
-      "E50 / kn in mu, kn/ks and mu_r; the parameters where it meets the targets; a fresh run of them. Every\n"
+      "design of friction mu, stiffness kn, kn/ks, shape sets (clumps) or rolling friction (disks) at several\n"
+      "confining pressures; the Mohr-Coulomb c and phi of each point; a least-squares surface of phi, c / sigma_ref\n"
+      "and E50 / kn in mu, kn/ks and mu_r, with an offset per shape set; the parameters where it meets the targets\n"
+      "(the first shape set, in the file's order, that reaches them); a fresh run of them. Every\n"
       "test is kept in the store (table biaxial_tests) by key: a stopped calibration resumes, and a test\n"
       "asked for again is reused.\n\n"
       "The file (TOML):\n"
       "  [calibration] name, description, fidelity (draft | standard | paper: the grain size), sigma3 = [Pa, ...],\n"
       "                reference_sigma3, seeds, width, height, inertial_number, max_strain, platen_kn, shape_model\n"
       "  [targets]     friction_angle (deg, required), cohesion (Pa), e50 (Pa; 0 = keep kn)\n"
-      "  [search]      friction = [...], kn = [...], kn_ks = [...], rolling_friction = [...] (disks)\n"
+      "  [search]      friction = [...], kn = [...], kn_ks = [...], rolling_friction = [...] (disks),\n"
+      "                shapes = [[\"lobe1\", \"lobe2\"], [\"lobe3\", \"lobe4\"], ...] (clumps: built-in templates per set;\n"
+      "                default: one set of all four)\n"
       "  [grain]       density, damping, size_scale\n"
       "Example: studies/calibrate_table2.toml");
   cmd->add_option("file", c->file, "calibration file (TOML)")->required();

@@ -232,6 +232,23 @@ TEST(Cli, CalibrateFindsTheFrictionForATargetAndReusesItsTestsWhenAskedAgain) {
   const Result again = run("calibrate " + file + " --db " + db + " --format json");
   ASSERT_EQ(again.code, 0) << again.out;
   EXPECT_NE(again.out.find("\"tests_run\":0,\"tests_reused\":6"), std::string::npos) << again.out;
+  // Shape sets are a factor too: the default set's four design tests are reused, the second
+  // set's four are new, and the surface has an offset for the second set. The proposal takes
+  // the first set that reaches the target (this one did above), and its verification is new.
+  f = std::fopen(file.c_str(), "w");
+  std::fputs("[calibration]\nname = \"tiny\"\nsigma3 = [10e3, 50e3]\nwidth = 0.0196\nheight = 0.04\ninertial_number = 1e-2\n"
+             "max_strain = 0.06\nplaten_kn = 5e7\n[targets]\nfriction_angle = 18.0\n[search]\nfriction = [0.1, 0.5]\n"
+             "shapes = [[\"lobe1\", \"lobe2\", \"lobe3\", \"lobe4\"], [\"lobe4\"]]\n",
+             f);
+  std::fclose(f);
+  const Result sets = run("calibrate " + file + " --db " + db + " --format json");
+  ASSERT_EQ(sets.code, 0) << sets.out;
+  EXPECT_NE(sets.out.find("\"tests_run\":6,\"tests_reused\":4"), std::string::npos) << sets.out;
+  EXPECT_NE(sets.out.find("\"terms\":[\"1\",\"mu\",\"shapes=lobe4\"]"), std::string::npos) << sets.out;
+  EXPECT_NE(sets.out.find("\"rolling_friction\":0,\"shapes\":\"lobe4\""), std::string::npos) << sets.out;
+  EXPECT_NE(sets.out.find("\"proposed\":{\"friction\":"), std::string::npos) << sets.out;
+  const std::string proposed = sets.out.substr(sets.out.find("\"proposed\":"));
+  EXPECT_NE(proposed.find("\"shapes\":\"lobe1+lobe2+lobe3+lobe4\""), std::string::npos) << proposed;
   // A target the design cannot reach is refused, with the design's tests (reused) reported.
   f = std::fopen(file.c_str(), "w");
   std::fputs("[calibration]\nname = \"tiny\"\nsigma3 = [10e3, 50e3]\nwidth = 0.0196\nheight = 0.04\ninertial_number = 1e-2\n"
@@ -262,6 +279,16 @@ TEST(Cli, CalibrateRejectsBadFilesNamingTheKey) {
         "search.friction needs two or more values");
   check("[calibration]\nname = \"x\"\nsigma3 = [1e4]\n[targets]\nfriction_angle = 30\n", "two or more confining pressures");
   check("[calibration]\nname = \"x\"\n[targets]\ncohesion = 280\n", "targets.friction_angle is required");
+  const std::string head = "[calibration]\nname = \"x\"\nsigma3 = [1e4, 2e4]\n";
+  check(head + "[targets]\nfriction_angle = 30\n[search]\nfriction = [0.1, 0.5]\nshapes = [[\"lobe9\"]]\n",
+        "search.shapes: unknown shape template 'lobe9' (built-in: disk, lobe1, lobe2, lobe3, lobe4)");
+  check(head + "[targets]\nfriction_angle = 30\n[search]\nfriction = [0.1, 0.5]\nshapes = [\"lobe1\"]\n",
+        "search.shapes must be a list of shape sets");
+  check(head + "[targets]\nfriction_angle = 30\n[search]\nfriction = [0.1, 0.5]\nshapes = [[\"lobe1\", \"lobe2\"], [\"lobe2\", \"lobe1\"]]\n",
+        "the set lobe2+lobe1 is listed twice");
+  check("[calibration]\nname = \"x\"\nsigma3 = [1e4, 2e4]\nshape_model = \"disk\"\n[targets]\nfriction_angle = 30\n[search]\n"
+        "friction = [0.1, 0.5]\nshapes = [[\"lobe1\"]]\n",
+        "search.shapes is for shape_model = \"clump\"");
 }
 
 }  // namespace
