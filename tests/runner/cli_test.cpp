@@ -214,12 +214,18 @@ TEST(Cli, CalibrateFindsTheFrictionForATargetAndReusesItsTestsWhenAskedAgain) {
   std::filesystem::create_directories(dir);
   const std::string file = dir + "/tiny.toml", db = dir + "/cal.db";
   std::remove(db.c_str());
-  FILE* f = std::fopen(file.c_str(), "w");
-  ASSERT_NE(f, nullptr);
-  std::fputs("[calibration]\nname = \"tiny\"\nsigma3 = [10e3, 50e3]\nwidth = 0.0196\nheight = 0.04\ninertial_number = 1e-2\n"
-             "max_strain = 0.06\nplaten_kn = 5e7\n[targets]\nfriction_angle = 18.0\n[search]\nfriction = [0.1, 0.5]\n",
-             f);
-  std::fclose(f);
+  // The tiny calibration: two pressures, two frictions, a target angle and more [search] keys.
+  const auto write = [&](double target, const std::string& search) {
+    FILE* f = std::fopen(file.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(("[calibration]\nname = \"tiny\"\nsigma3 = [10e3, 50e3]\nwidth = 0.0196\nheight = 0.04\ninertial_number = 1e-2\n"
+                "max_strain = 0.06\nplaten_kn = 5e7\n[targets]\nfriction_angle = " + std::to_string(target) +
+                "\n[search]\nfriction = [0.1, 0.5]\n" + search)
+                   .c_str(),
+               f);
+    std::fclose(f);
+  };
+  write(18.0, "");
   const Result r = run("calibrate " + file + " --db " + db + " --format json --threads 2");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("\"tests_run\":6"), std::string::npos) << r.out;
@@ -235,12 +241,7 @@ TEST(Cli, CalibrateFindsTheFrictionForATargetAndReusesItsTestsWhenAskedAgain) {
   // Shape sets are a factor too: the default set's four design tests are reused, the second
   // set's four are new, and the surface has an offset for the second set. The proposal takes
   // the first set that reaches the target (this one did above), and its verification is new.
-  f = std::fopen(file.c_str(), "w");
-  std::fputs("[calibration]\nname = \"tiny\"\nsigma3 = [10e3, 50e3]\nwidth = 0.0196\nheight = 0.04\ninertial_number = 1e-2\n"
-             "max_strain = 0.06\nplaten_kn = 5e7\n[targets]\nfriction_angle = 18.0\n[search]\nfriction = [0.1, 0.5]\n"
-             "shapes = [[\"lobe1\", \"lobe2\", \"lobe3\", \"lobe4\"], [\"lobe4\"]]\n",
-             f);
-  std::fclose(f);
+  write(18.0, "shapes = [[\"lobe1\", \"lobe2\", \"lobe3\", \"lobe4\"], [\"lobe4\"]]\n");
   const Result sets = run("calibrate " + file + " --db " + db + " --format json");
   ASSERT_EQ(sets.code, 0) << sets.out;
   EXPECT_NE(sets.out.find("\"tests_run\":6,\"tests_reused\":4"), std::string::npos) << sets.out;
@@ -250,11 +251,7 @@ TEST(Cli, CalibrateFindsTheFrictionForATargetAndReusesItsTestsWhenAskedAgain) {
   const std::string proposed = sets.out.substr(sets.out.find("\"proposed\":"));
   EXPECT_NE(proposed.find("\"shapes\":\"lobe1+lobe2+lobe3+lobe4\""), std::string::npos) << proposed;
   // A target the design cannot reach is refused, with the design's tests (reused) reported.
-  f = std::fopen(file.c_str(), "w");
-  std::fputs("[calibration]\nname = \"tiny\"\nsigma3 = [10e3, 50e3]\nwidth = 0.0196\nheight = 0.04\ninertial_number = 1e-2\n"
-             "max_strain = 0.06\nplaten_kn = 5e7\n[targets]\nfriction_angle = 70.0\n[search]\nfriction = [0.1, 0.5]\n",
-             f);
-  std::fclose(f);
+  write(70.0, "");
   const Result far = run("calibrate " + file + " --db " + db, true);
   EXPECT_NE(far.code, 0);
   EXPECT_NE(far.out.find("friction_angle 70 deg lies outside what the design reaches"), std::string::npos) << far.out;
