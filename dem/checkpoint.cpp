@@ -85,9 +85,9 @@ PairParams get_pair(ByteReader& r) {
   X(bx_) X(by_) X(ba_) X(bvx_) X(bvy_) X(bw_) X(bfx_) X(bfy_) X(btq_) X(bm_) X(bi_) X(binv_m_) X(binv_i_)     \
   X(bex_) X(bey_) X(bfix_) X(belem_) X(bcap_)
 #define REGOLITH_WORLD_STATE(X)                                                                             \
-  X(ex_lx_) X(ex_ly_) X(ex_xref_) X(ex_yref_) X(ex_body_) X(ex_mat_) X(cp_lax_) X(cp_lay_) X(cp_lbx_) X(cp_lby_) X(cp_ax_) X(cp_ay_) X(cp_bx_) \
-  X(cp_by_) X(cp_refx_) X(cp_refy_) X(cp_r_) X(cp_body_) X(cp_mat_) X(ct_a_) X(ct_b_) X(ct_pair_)             \
-  X(ct_sqrt_meff_) X(ct_spring_) X(ct_roll_) X(ct_out_)                                                          \
+  X(ex_lx_) X(ex_ly_) X(ex_xref_) X(ex_yref_) X(ex_body_) X(ex_mat_) X(cp_lax_) X(cp_lay_) X(cp_lbx_)         \
+  X(cp_lby_) X(cp_ax_) X(cp_ay_) X(cp_bx_) X(cp_by_) X(cp_refx_) X(cp_refy_) X(cp_r_) X(cp_body_) X(cp_mat_)   \
+  X(ct_a_) X(ct_b_) X(ct_pair_) X(ct_sqrt_meff_) X(ct_spring_) X(ct_roll_) X(ct_out_)                            \
   X(bref_begin_) X(bref_) X(bond_a_) X(bond_b_) X(bond_k_) X(bond_zeta_) X(bond_c_) X(bond_rest_) X(bond_fx_)   \
   X(bond_fy_) X(excl_a_) X(excl_b_)
 

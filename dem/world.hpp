@@ -46,10 +46,11 @@ static_assert(sizeof(DiskRecord) == 8 * sizeof(double), "the AVX-512 pass loads 
 class DiskField {
  public:
   DiskField(const double* first, std::size_t n) : p_(first), n_(n) {}
-  double operator[](std::size_t e) const { return p_[8 * e]; }
+  double operator[](std::size_t e) const { return p_[kStride * e]; }
   std::size_t size() const { return n_; }
 
  private:
+  static constexpr std::size_t kStride = sizeof(DiskRecord) / sizeof(double);
   const double* p_;
   std::size_t n_;
 };
