@@ -116,14 +116,18 @@ void World::rebuild() {
         }
       }
   };
-  // Row starts of the new disk-disk list (scratch: the merged list is grouped by element).
+  // One scan per element: each chunk keeps its rows (sorted by j) until the list's size is
+  // known. Row starts of the new disk-disk list (scratch: the list is grouped by element).
   std::vector<std::uint32_t>& row = count_;
   row.assign(ne + 1, 0);
-  for_chunks(exec(), ne, [&](std::size_t, std::size_t e0, std::size_t e1) {
+  std::vector<std::vector<std::uint32_t>> found(chunk_count(ne));
+  for_chunks(exec(), ne, [&](std::size_t k, std::size_t e0, std::size_t e1) {
+    std::vector<std::uint32_t>& f = found[k];
     for (std::size_t i = e0; i < e1; ++i) {
-      std::uint32_t n = 0;
-      scan(i, [&](std::uint32_t) { ++n; });
-      row[i + 1] = n;
+      const std::size_t first = f.size();
+      scan(i, [&](std::uint32_t j) { f.push_back(j); });
+      std::sort(f.begin() + static_cast<std::ptrdiff_t>(first), f.end());
+      row[i + 1] = static_cast<std::uint32_t>(f.size() - first);
     }
   });
   for (std::size_t i = 0; i < ne; ++i) row[i + 1] += row[i];
@@ -157,17 +161,19 @@ void World::rebuild() {
   fit_keep(ct_b_, n);
   fit(ct_spring_, n, 0.0);
   if (rolling_on_) fit(ct_roll_, n, 0.0); else ct_roll_.clear();
-  // Fill the disk-disk rows (sorted by j) and carry history from the old rows.
-  for_chunks(exec(), ne, [&](std::size_t, std::size_t e0, std::size_t e1) {
+  // Fill the disk-disk rows and carry history from the old rows.
+  for_chunks(exec(), ne, [&](std::size_t k, std::size_t e0, std::size_t e1) {
+    std::copy(found[k].begin(), found[k].end(), ct_b_.begin() + row[e0]);
+    std::vector<std::uint32_t>().swap(found[k]);
+    // The old disk-disk list is grouped by its first element too: the chunk's old rows start
+    // where the first element's would, and each row ends where the next begins.
+    const auto old_first = old_a_.begin(), old_last = old_a_.begin() + static_cast<std::ptrdiff_t>(old_dd);
+    auto next = static_cast<std::size_t>(std::lower_bound(old_first, old_last, static_cast<std::uint32_t>(e0)) - old_first);
     for (std::size_t i = e0; i < e1; ++i) {
-      std::uint32_t w = row[i];
-      scan(i, [&](std::uint32_t j) { ct_b_[w++] = j; });
-      std::sort(ct_b_.begin() + row[i], ct_b_.begin() + w);
-      // The old disk-disk list is grouped by its first element too.
-      const auto first = old_a_.begin(), last = old_a_.begin() + static_cast<std::ptrdiff_t>(old_dd);
-      const auto lo = std::lower_bound(first, last, static_cast<std::uint32_t>(i));
-      auto o = static_cast<std::uint32_t>(lo - old_a_.begin());
-      const auto o_end = static_cast<std::uint32_t>(std::upper_bound(lo, last, static_cast<std::uint32_t>(i)) - old_a_.begin());
+      const std::uint32_t w = row[i + 1];
+      std::size_t o = next;
+      while (next < old_dd && old_a_[next] == i) ++next;
+      const std::size_t o_end = next;
       for (std::uint32_t c = row[i]; c < w; ++c) {
         ct_a_[c] = static_cast<std::uint32_t>(i);
         while (o < o_end && old_b_[o] < ct_b_[c]) ++o;
