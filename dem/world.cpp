@@ -509,7 +509,7 @@ std::size_t World::memory_bytes() const {
 void World::set_skin(double skin) {
   if (!(skin >= 0) || !finite(skin)) bad("skin = " + fmt(skin) + " m must be >= 0");
   def_.skin = skin;
-  if (skin == 0) skin_ = 0;  // prepare() takes 0.4 x the smallest radius again
+  if (skin == 0) skin_ = 0;  // the next rebuild chooses it
   prepared_ = false;
 }
 
@@ -639,15 +639,7 @@ void World::prepare() {
   if (prepared_) return;
   index_bonds();
   compute_dt();
-  if (skin_ <= 0 || def_.skin > 0) {
-    if (def_.skin > 0) {
-      skin_ = def_.skin;
-    } else {
-      double rmin = std::numeric_limits<double>::infinity();
-      for (const DiskRecord& d : disk_) rmin = std::min(rmin, d.r);
-      skin_ = std::isfinite(rmin) ? 0.4 * rmin : 1e-3;
-    }
-  }
+  if (def_.skin > 0) skin_ = def_.skin;  // else rebuild() chooses it (automatic_skin)
   shrink_storage();
   rolling_on_ = false;
   for (const PairParams& p : materials_.pairs()) rolling_on_ |= p.rolling != RollingModel::none && p.rolling_friction > 0;
