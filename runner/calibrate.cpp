@@ -130,6 +130,12 @@ struct Surface {
   }
 };
 
+// A design point as progress and failures name it.
+std::string point_label(const CalibrationPoint& p, bool with_shapes) {
+  return (with_shapes ? "shapes " + p.shapes + ", " : std::string()) + "mu " + num(p.friction) + ", kn " + num(p.kn) +
+         ", kn/ks " + num(p.kn_ks) + (p.rolling_friction > 0 ? ", mu_r " + num(p.rolling_friction) : "");
+}
+
 // One point of the design: its tests (reused from the store when there), the envelope, E50.
 class Runner {
  public:
@@ -165,9 +171,7 @@ class Runner {
           ++p.reused;
         } else {
           if (progress_)
-            progress_((spec_.shape_sets.size() > 1 ? "shapes " + p.shapes + ", " : std::string()) + "mu " + num(p.friction) + ", kn " + num(p.kn) + ", kn/ks " + num(p.kn_ks) +
-                      (p.rolling_friction > 0 ? ", mu_r " + num(p.rolling_friction) : "") + ", seed " + std::to_string(seed) +
-                      ", sigma3 " + num(s3) + " Pa");
+            progress_(point_label(p, spec_.shape_sets.size() > 1) + ", seed " + std::to_string(seed) + ", sigma3 " + num(s3) + " Pa");
           const auto t1 = std::chrono::steady_clock::now();
           const dem::scenes::Bed sample = sample_for(bs);
           const BiaxialResult r = dem::scenes::run_biaxial_test(t, sample, bs, &ex_);
@@ -373,8 +377,7 @@ CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_p
             try {
               out.design.push_back(runner.run(p));
             } catch (const std::runtime_error& e) {
-              out.failed.push_back((sets > 1 ? "shapes " + p.shapes + ", " : std::string()) + "mu " + num(mu) + ", kn " +
-                                   num(kn) + ", kn/ks " + num(ratio) + (mu_r > 0 ? ", mu_r " + num(mu_r) : "") + ": " + e.what());
+              out.failed.push_back(point_label(p, sets > 1) + ": " + e.what());
               if (progress) progress("left out: " + out.failed.back());
               continue;
             }
