@@ -85,7 +85,7 @@ struct DdArgs {
   double* out;  // ContactOut records, 4 doubles each
   const double *kn, *ks, *mu, *cn, *cs, *hiks;  // per pair
   double dt_hist, step_dt;
-  const double* rec;  // the DiskRecords, 8 doubles each
+  const DiskRecord* rec;
 };
 
 // Side a's and side b's record fields for a run of contacts, field-major: what the AVX-512
@@ -213,16 +213,16 @@ struct DdOut {
     }
     return;
   }
-  const double* __restrict rec = g.rec;
+  const DiskRecord* __restrict rec = g.rec;
   const std::uint32_t* __restrict ca = g.ca + c0;
   const std::uint32_t* __restrict cb = g.cb + c0;
 #pragma omp simd
   for (std::size_t q = 0; q < n; ++q) {
-    const double* a = rec + 8 * std::size_t{ca[q]};
-    const double* b = rec + 8 * std::size_t{cb[q]};
+    const DiskRecord& a = rec[ca[q]];
+    const DiskRecord& b = rec[cb[q]];
     const std::uint16_t p = cpair[q];
-    dd_law(q, a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], pkn[p],
-           pks[p], pmu[p], pcn[p] * csm[q], pcs[p] * csm[q], phiks[p], dt_hist, step_dt, age, o);
+    dd_law(q, a.x, a.y, a.r, a.bx, a.by, a.vx, a.vy, a.w, b.x, b.y, b.r, b.bx, b.by, b.vx, b.vy, b.w, pkn[p], pks[p],
+           pmu[p], pcn[p] * csm[q], pcs[p] * csm[q], phiks[p], dt_hist, step_dt, age, o);
   }
 }
 
@@ -264,13 +264,13 @@ struct DdSums {
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 // The records of eight disks, rows of a matrix, written as its columns: field k of the
-// eight into lanes->f[k0 + k][q, q + 8). Loads and shuffles only, so every bit is kept.
-[[gnu::target("arch=x86-64-v4"), gnu::always_inline]] inline void transpose8(const double* rec, const std::uint32_t* idx,
+// eight into f[k][q, q + 8). Loads and shuffles only, so every bit is kept.
+[[gnu::target("arch=x86-64-v4"), gnu::always_inline]] inline void transpose8(const DiskRecord* rec, const std::uint32_t* idx,
                                                                             double (*f)[kLaneRun], std::size_t q) {
-  const __m512d r0 = _mm512_load_pd(rec + 8 * std::size_t{idx[0]}), r1 = _mm512_load_pd(rec + 8 * std::size_t{idx[1]});
-  const __m512d r2 = _mm512_load_pd(rec + 8 * std::size_t{idx[2]}), r3 = _mm512_load_pd(rec + 8 * std::size_t{idx[3]});
-  const __m512d r4 = _mm512_load_pd(rec + 8 * std::size_t{idx[4]}), r5 = _mm512_load_pd(rec + 8 * std::size_t{idx[5]});
-  const __m512d r6 = _mm512_load_pd(rec + 8 * std::size_t{idx[6]}), r7 = _mm512_load_pd(rec + 8 * std::size_t{idx[7]});
+  const __m512d r0 = _mm512_load_pd(&rec[idx[0]].x), r1 = _mm512_load_pd(&rec[idx[1]].x);
+  const __m512d r2 = _mm512_load_pd(&rec[idx[2]].x), r3 = _mm512_load_pd(&rec[idx[3]].x);
+  const __m512d r4 = _mm512_load_pd(&rec[idx[4]].x), r5 = _mm512_load_pd(&rec[idx[5]].x);
+  const __m512d r6 = _mm512_load_pd(&rec[idx[6]].x), r7 = _mm512_load_pd(&rec[idx[7]].x);
   // Pairs of rows interleaved: t0 holds fields 0, 2, 4, 6 of rows 0 and 1, t1 fields 1, 3, 5, 7.
   const __m512d t0 = _mm512_unpacklo_pd(r0, r1), t1 = _mm512_unpackhi_pd(r0, r1);
   const __m512d t2 = _mm512_unpacklo_pd(r2, r3), t3 = _mm512_unpackhi_pd(r2, r3);
@@ -295,7 +295,8 @@ struct DdSums {
 
 // AVX-512: each run of contacts first has its two disks' records turned field-major (two
 // 64-byte loads per contact instead of sixteen gathered fields), then the law runs on them.
-// Measured on a settled bed of 10,000 disks: 8.9 ns per pair against 22 ns gathering.
+// A scratch kernel of this law on a settled bed of 10,000 disks took 8.9 ns per pair this
+// way against 22 ns gathering.
 [[gnu::target("arch=x86-64-v4")]] void dd_chunk_v4(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) {
   EnergyTerms et;
   LaneFields lanes;
@@ -506,7 +507,7 @@ void World::compute_forces(bool update_history) {
     const DdArgs g{ca, cb, cpair, csm, cspring, reinterpret_cast<double*>(out),
                    pair_soa_.data(), pair_soa_.data() + np, pair_soa_.data() + 2 * np, pair_soa_.data() + 3 * np,
                    pair_soa_.data() + 4 * np, pair_soa_.data() + 5 * np, dt, step_dt,
-                   &disk_.data()->x};
+                   disk_.data()};
     for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) {
       DdSums s;
       kernel(g, b, e, s);
