@@ -290,6 +290,14 @@ MergeReport Store::merge_shard(const std::string& shard_path, const std::string&
     q.run();
     r.beds = c_->changes();
   }
+  {
+    // A calibration's tests: each row is named by the hash of everything that shapes it, so a
+    // key held here already is the same test.
+    const std::vector<std::string> cols = columns_of(*c_, "main", "biaxial_tests");
+    c_->prepare("INSERT OR IGNORE INTO main.biaxial_tests (" + joined(cols, "") + ") SELECT " + joined(cols, "") +
+                " FROM shard.biaxial_tests")
+        .run();
+  }
   // The task's record: written when something came in or the task was never merged before.
   const int done = r.copied + r.identical;
   bool known = false;

@@ -615,6 +615,26 @@ bool owned(Connection& c, std::int64_t job, const std::string& token) {
   q.bind_all(job, token);
   return q.step();
 }
+
+// Inside the caller's transaction.
+void insert_biaxial_test(Connection& c, const BiaxialRow& row) {
+  std::string cols = "key, spec, series, created", marks = "?, ?, ?, ?";
+  for (const auto& [name, v] : row.numbers) {
+    bool known = false;
+    for (const char* const* n = kBiaxialNumbers; *n; n += 2) known = known || name == n[0];
+    if (!known) throw Error("biaxial_tests has no column " + name);
+    cols += ", " + name, marks += ", ?";
+  }
+  Statement ins = c.prepare("INSERT OR REPLACE INTO biaxial_tests(" + cols + ") VALUES (" + marks + ")");
+  ins.bind_all(row.key, row.spec, row.series, utc_now());
+  int i = 5;
+  for (const auto& [name, v] : row.numbers) {
+    if (std::isfinite(v)) ins.bind(i, v);
+    ++i;
+  }
+  ins.run();
+}
+
 }  // namespace
 
 bool Store::save_checkpoint(std::int64_t job, const std::string& token, const std::vector<std::uint8_t>& state,
@@ -643,9 +663,10 @@ void Store::set_progress(std::int64_t job, const std::string& token, const std::
 }
 
 bool Store::finish(std::int64_t job, const std::string& token, const ResultRow& result, const std::vector<SeriesRow>& series,
-                   const std::vector<SnapshotRow>& snapshots) {
+                   const std::vector<SnapshotRow>& snapshots, const BiaxialRow* biaxial) {
   Transaction tx(*c_);
   if (!owned(*c_, job, token)) return false;
+  if (biaxial) insert_biaxial_test(*c_, *biaxial);
   for (const char* t : {"results", "series", "snapshots", "checkpoints"})
     c_->prepare(std::string("DELETE FROM ") + t + " WHERE job_id = ?").bind(1, job).run();
   std::string cols = "job_id", marks = "?";
@@ -964,22 +985,8 @@ std::optional<BiaxialRow> Store::biaxial_test(const std::string& key) {
 }
 
 void Store::put_biaxial_test(const BiaxialRow& row) {
-  std::string cols = "key, spec, series, created", marks = "?, ?, ?, ?";
-  for (const auto& [name, v] : row.numbers) {
-    bool known = false;
-    for (const char* const* n = kBiaxialNumbers; *n; n += 2) known = known || name == n[0];
-    if (!known) throw Error("biaxial_tests has no column " + name);
-    cols += ", " + name, marks += ", ?";
-  }
   Transaction tx(*c_);
-  Statement ins = c_->prepare("INSERT OR REPLACE INTO biaxial_tests(" + cols + ") VALUES (" + marks + ")");
-  ins.bind_all(row.key, row.spec, row.series, utc_now());
-  int i = 5;
-  for (const auto& [name, v] : row.numbers) {
-    if (std::isfinite(v)) ins.bind(i, v);
-    ++i;
-  }
-  ins.run();
+  insert_biaxial_test(*c_, row);
   tx.commit();
 }
 

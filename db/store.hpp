@@ -215,10 +215,11 @@ class Store {
   std::optional<Checkpoint> checkpoint(std::int64_t job);
   void note_resume(std::int64_t job);
   void set_progress(std::int64_t job, const std::string& token, const std::string& phase, double progress);
-  // Results, series and snapshots in one transaction; the checkpoint goes. False when the
-  // job is no longer this worker's (nothing is written then).
+  // Results, series and snapshots (and, for a biaxial test, its biaxial_tests row) in one
+  // transaction; the checkpoint goes. False when the job is no longer this worker's
+  // (nothing is written then).
   bool finish(std::int64_t job, const std::string& token, const ResultRow& result, const std::vector<SeriesRow>& series,
-              const std::vector<SnapshotRow>& snapshots);
+              const std::vector<SnapshotRow>& snapshots, const BiaxialRow* biaxial = nullptr);
   // A failed attempt: back to pending while attempts < max_attempts, else failed. The reason is kept.
   void fail(std::int64_t job, const std::string& token, const std::string& error, int max_attempts);
   // Back to pending without counting the attempt (a graceful stop); the checkpoint stays.

@@ -1,6 +1,7 @@
 # regolith_study: study files, their validation and job identities (also what the fuzzers drive).
 add_library(regolith_study STATIC
   study.cpp
+  flat_json.cpp
   wheel_job.cpp
   fidelity.cpp
   scene_options.cpp
@@ -12,6 +13,7 @@ target_link_libraries(regolith_study PUBLIC regolith_dem CLI11::CLI11 PRIVATE to
 
 # regolith_runner: executor on TBB and the command line; `regolith` the executable.
 add_library(regolith_runner STATIC
+  cli.cpp
   tbb_executor.cpp
   cli_validate.cpp
   cli_bench.cpp
@@ -20,6 +22,7 @@ add_library(regolith_runner STATIC
   cli_biaxial.cpp
   cli_calibrate.cpp
   calibrate.cpp
+  biaxial_job.cpp
   cli_store.cpp
   cli_run.cpp
   cli_fit.cpp

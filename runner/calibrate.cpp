@@ -5,6 +5,7 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -13,21 +14,22 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "db/store.hpp"
 #include "dem/scenes/grains.hpp"
 #include "dem/text.hpp"
 #include "fitting/mohr_coulomb.hpp"
+#include "runner/biaxial_job.hpp"
+#include "runner/cli.hpp"
+#include "runner/commands.hpp"
 #include "runner/fidelity.hpp"
-#include "runner/tbb_executor.hpp"
 #include "runner/text.hpp"
 
 namespace runner {
 namespace {
 
 using dem::num;
-using dem::scenes::BiaxialResult;
-using dem::scenes::BiaxialSpec;
 
 // A TOML section read key by key: every key must be known, every value in range.
 class Section {
@@ -136,71 +138,105 @@ std::string point_label(const CalibrationPoint& p, bool with_shapes) {
          ", kn/ks " + num(p.kn_ks) + (p.rolling_friction > 0 ? ", mu_r " + num(p.rolling_friction) : "");
 }
 
-// One point of the design: its tests (reused from the store when there), the envelope, E50.
+// A test of a design point: the queued job and what names its row in biaxial_tests.
+struct Test {
+  BiaxialJob job;
+  BiaxialSetup setup;
+  std::string identity, label;
+  double sigma3 = 0;
+};
+
+// The design's tests as jobs of the calibration's study: queued (a job the store has already
+// is reused), done by this process's job slots and by any `regolith run --study` sharing the
+// store, then read back by key.
 class Runner {
  public:
-  Runner(const CalibrationSpec& spec, db::Store& store, int threads, const std::function<void(const std::string&)>& progress)
-      : spec_(spec), store_(store), ex_(threads > 0 ? threads : default_threads()), progress_(progress) {}
+  Runner(const CalibrationSpec& spec, db::Store& store, std::string db_path, int threads,
+         const std::function<void(const std::string&)>& progress)
+      : spec_(spec), store_(store), db_path_(std::move(db_path)), threads_(threads), progress_(progress) {}
 
-  CalibrationPoint run(CalibrationPoint p) {
+  std::vector<Test> tests_of(const CalibrationPoint& p) const {
+    std::vector<Test> out;
+    for (unsigned long long seed : spec_.seeds)
+      for (double s3 : spec_.sigma3) {
+        Test t;
+        t.job.test = spec_.test;
+        t.job.test.sigma3 = s3;
+        t.job.bed = spec_.bed;
+        t.job.bed.friction = p.friction;
+        t.job.bed.kn = p.kn;
+        t.job.bed.ks = p.kn / p.kn_ks;
+        t.job.bed.rolling_friction = p.rolling_friction;
+        if (t.job.bed.shape_model == "clump") t.job.bed.shapes = spec_.shape_sets[static_cast<std::size_t>(p.shape_set)];
+        t.job.bed.seed = seed;
+        t.job.sample_gravity = kSampleGravity;
+        t.setup = resolve(t.job);
+        t.identity = job_identity(t.job);
+        t.label = point_label(p, spec_.shape_sets.size() > 1) + ", seed " + std::to_string(seed) + ", sigma3 " + num(s3) + " Pa";
+        t.sigma3 = s3;
+        out.push_back(std::move(t));
+      }
+    return out;
+  }
+
+  // Queues the tests (the ones the store holds already are only noted) and returns how many
+  // it holds.
+  int queue(const std::vector<Test>& tests) {
+    std::vector<db::NewJob> jobs;
+    int held = 0;
+    for (const Test& t : tests) {
+      const auto row = store_.biaxial_test(t.setup.key);
+      if (row && row->spec == t.setup.spec) had_.insert(t.setup.key), ++held;
+      jobs.push_back({t.identity, canonical_params(t.job), t.label, 1.0});
+    }
+    store_.add_study(study_name(spec_), spec_.description, spec_.fidelity, spec_.text, jobs);
+    return held;
+  }
+
+  // Runs the study's pending tests here until none is pending or running anywhere; waits for
+  // tests that other runners hold. Throws CalibrationStopped on a signal or an unwritable store.
+  void drain() {
+    RunOptions o;
+    o.db = db_path_;
+    o.study = study_name(spec_);
+    o.threads = threads_;
+    o.max_attempts = 1;  // a test that fails fails again: its point is left out, saying why
+    const int exit_code = g_exit_code;
+    while (true) {
+      const RunSummary s = run_jobs(o);
+      g_exit_code = exit_code;  // a failed test leaves its point out; it does not fail the calibration
+      if (s.signalled || s.halted)
+        throw CalibrationStopped(std::string("calibrate: stopped (") + (s.halted ? "the store cannot be written" : "signal") +
+                                 "); the finished tests are kept in " + db_path_ + ": run the same command again to go on");
+      int pending = 0, running = 0;
+      for (const db::StatusCount& c : store_.counts(o.study)) {
+        if (c.status == "pending") pending += c.jobs;
+        if (c.status == "running") running += c.jobs;
+      }
+      if (pending == 0 && running == 0) return;
+      if (pending == 0) {
+        if (progress_) progress_("waiting for " + std::to_string(running) + " test(s) that other runners hold");
+        for (int k = 0; k < 50 && !stop_requested(); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        if (stop_requested()) throw CalibrationStopped("calibrate: stopped (signal); the finished tests are kept in " + db_path_ + ": run the same command again to go on");
+      }
+    }
+  }
+
+  // The point's envelope and E50 from its tests' rows. Throws std::runtime_error naming the
+  // test that has none (its job failed or was cancelled) and why.
+  CalibrationPoint measure(CalibrationPoint p, const std::vector<Test>& tests) {
     std::vector<fitting::FailurePoint> peaks;
     double e50 = 0;
     int e50_n = 0;
-    double run_seconds = 0;
-    for (unsigned long long seed : spec_.seeds) {
-      BedOptions bo = spec_.bed;
-      bo.length = spec_.test.width;
-      bo.depth = spec_.test.height;
-      bo.friction = p.friction;
-      bo.kn = p.kn;
-      bo.ks = p.kn / p.kn_ks;
-      bo.rolling_friction = p.rolling_friction;
-      if (bo.shape_model == "clump") bo.shapes = spec_.shape_sets[static_cast<std::size_t>(p.shape_set)];
-      bo.seed = seed;
-      const dem::scenes::BedSpec bs = dem::scenes::biaxial_sample_spec(spec_.test, bed_spec(bo, bed_gravity_));
-      for (double s3 : spec_.sigma3) {
-        BiaxialSpec t = spec_.test;
-        t.sigma3 = s3;
-        const std::string key = dem::scenes::biaxial_key(t, bs), spec_text = dem::scenes::biaxial_canonical(t, bs);
-        double peak = 0, e = 0;
-        const auto stored = store_.biaxial_test(key);
-        if (stored && stored->spec == spec_text) {
-          std::map<std::string, double> v(stored->numbers.begin(), stored->numbers.end());
-          peak = v["peak_deviator_Pa"];
-          e = v["e50_Pa"];
-          ++p.reused;
-        } else {
-          if (progress_)
-            progress_(point_label(p, spec_.shape_sets.size() > 1) + ", seed " + std::to_string(seed) + ", sigma3 " + num(s3) + " Pa");
-          const auto t1 = std::chrono::steady_clock::now();
-          const dem::scenes::Bed sample = sample_for(bs);
-          const BiaxialResult r = dem::scenes::run_biaxial_test(t, sample, bs, &ex_);
-          const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-          run_seconds += sec;
-          db::BiaxialRow row;
-          row.key = key;
-          row.spec = spec_text;
-          row.numbers = {{"sigma3_Pa", r.sigma3},
-                         {"peak_deviator_Pa", r.peak_deviator},
-                         {"strain_at_peak", r.strain_at_peak},
-                         {"e50_Pa", r.e50},
-                         {"friction_angle_deg", r.friction_angle},
-                         {"dilatancy_angle_deg", r.dilatancy_angle},
-                         {"strain_rate_per_s", r.strain_rate},
-                         {"inertial_number", r.inertial_number},
-                         {"void_ratio", r.void_ratio},
-                         {"platen_mismatch", r.platen_mismatch},
-                         {"elements", static_cast<double>(r.elements)},
-                         {"seconds", sec}};
-          row.series = dem::scenes::series_csv(r, false);
-          store_.put_biaxial_test(row);
-          peak = r.peak_deviator;
-          e = r.e50;
-        }
-        ++p.tests;
-        peaks.push_back({s3, s3 + peak, "sigma3 = " + num(s3) + " Pa, seed " + std::to_string(seed)});
-        if (s3 == reference() && std::isfinite(e)) e50 += e, ++e50_n;
-      }
+    for (const Test& t : tests) {
+      const auto row = store_.biaxial_test(t.setup.key);
+      if (!row || row->spec != t.setup.spec) throw std::runtime_error(t.label + ": " + job_trouble(t.identity));
+      std::map<std::string, double> v(row->numbers.begin(), row->numbers.end());
+      ++p.tests;
+      if (had_.count(t.setup.key)) ++p.reused;
+      else p.seconds += std::isfinite(v["seconds"]) ? v["seconds"] : 0;
+      peaks.push_back({t.sigma3, t.sigma3 + v["peak_deviator_Pa"], "sigma3 = " + num(t.sigma3) + " Pa, seed " + std::to_string(t.job.bed.seed)});
+      if (t.sigma3 == reference() && std::isfinite(v["e50_Pa"])) e50 += v["e50_Pa"], ++e50_n;
     }
     const fitting::MohrCoulombFit mc = fitting::fit_mohr_coulomb(peaks);
     p.cohesion = mc.cohesion;
@@ -210,7 +246,6 @@ class Runner {
     p.e50 = e50_n > 0 ? e50 / e50_n : std::numeric_limits<double>::quiet_NaN();
     p.pi_e = p.e50 / p.kn;
     p.pi_c = p.cohesion / reference();
-    p.seconds = run_seconds;
     return p;
   }
 
@@ -222,30 +257,23 @@ class Runner {
   }
 
  private:
-  // Samples are kept in the store's beds table by key: a sample serves every pressure.
-  dem::scenes::Bed sample_for(const dem::scenes::BedSpec& bs) {
-    const std::string key = dem::scenes::bed_key(bs);
-    if (const auto bytes = store_.bed(key)) {
-      try {
-        dem::scenes::Bed b = dem::scenes::Bed::load(*bytes);
-        if (b.key == key) return b;
-      } catch (const std::exception&) {
-        // rebuilt below and replaced
-      }
-    }
-    const auto t0 = std::chrono::steady_clock::now();
-    dem::scenes::Bed b = dem::scenes::generate_bed(bs, &ex_);
-    if (!b.stats.settled) throw std::runtime_error(dem::scenes::not_settled_message(b.stats, bs));
-    store_.put_bed(key, dem::scenes::bed_canonical(bs), b.save(), b.stats.elements,
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    return b;
+  // Why a test's job left no row.
+  std::string job_trouble(const std::string& identity) {
+    for (const char* status : {"failed", "cancelled"})
+      for (const db::JobInfo& j : store_.jobs(study_name(spec_), status))
+        if (j.identity == identity)
+          return std::string(status) + (j.error.empty() ? "" : ": " + j.error) + " (regolith job retry " + std::to_string(j.id) +
+                 " --db " + db_path_ + " queues it again)";
+    return "no result in the store";
   }
 
+  static constexpr double kSampleGravity = 9.81;  // the sample settles in its mould on Earth, as regolith biaxial's default
   const CalibrationSpec& spec_;
   db::Store& store_;
-  TbbExecutor ex_;
+  std::string db_path_;
+  int threads_;
   std::function<void(const std::string&)> progress_;
-  double bed_gravity_ = 9.81;  // the sample settles in its mould on Earth, as regolith biaxial's default
+  std::set<std::string> had_;  // tests the store held before this calibration queued them
 };
 
 }  // namespace
@@ -275,8 +303,12 @@ CalibrationSpec parse_calibration(const std::string& text, const std::string& so
                     {"name", "description", "fidelity", "sigma3", "reference_sigma3", "seeds", "width", "height", "inertial_number",
                      "max_strain", "platen_kn", "shape_model"});
   if (!root["calibration"].as_table()) throw std::invalid_argument(source + ": the [calibration] section with a name is required");
+  s.text = text;
   s.name = cal.text("name", "");
   if (s.name.empty()) cal.fail(root["calibration"].as_table(), "calibration.name is required");
+  for (char ch : s.name)
+    if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.'))
+      cal.fail(cal.node("name"), "calibration.name = \"" + s.name + "\" may hold only letters, digits, '_', '-' and '.' (it names the store's study calibration.NAME)");
   s.description = cal.text("description", "");
   s.fidelity = cal.text("fidelity", "draft", {"draft", "standard", "paper"});
   s.sigma3 = cal.numbers("sigma3", s.sigma3, 1, 1e8, "Pa");
@@ -356,14 +388,24 @@ CalibrationSpec load_calibration(const std::string& path) {
   return parse_calibration(o.str(), path);
 }
 
+std::string study_name(const CalibrationSpec& spec) { return "calibration." + spec.name; }
+
 CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_path, int threads,
-                            const std::function<void(const std::string&)>& progress) {
+                            const std::function<void(const std::string&)>& progress, bool queue_only) {
   db::Store store = db::Store::open(db_path, true);
-  Runner runner(spec, store, threads, progress);
+  if (const auto other = store.study(study_name(spec)); other && other->jobs > 0) {
+    const auto results = store.study_results(study_name(spec));
+    if (!results.empty() && !is_biaxial_params(results.front().params))
+      throw std::invalid_argument("the store " + db_path + " holds a wheel study named " + study_name(spec) +
+                                  ": rename the calibration ([calibration] name)");
+  }
+  Runner runner(spec, store, db_path, threads, progress);
   CalibrationResult out;
+  out.study = study_name(spec);
   const bool clumps = spec.bed.shape_model == "clump";
   const int sets = clumps ? static_cast<int>(spec.shape_sets.size()) : 1;
   const auto set_name = [&](int k) { return clumps ? shape_set_name(spec.shape_sets[static_cast<std::size_t>(k)]) : std::string("disk"); };
+  std::vector<CalibrationPoint> points;
   for (int set = 0; set < sets; ++set)
     for (double mu : spec.friction)
       for (double kn : spec.kn)
@@ -372,18 +414,34 @@ CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_p
             CalibrationPoint p;
             p.friction = mu, p.kn = kn, p.kn_ks = ratio, p.rolling_friction = mu_r;
             p.shape_set = set, p.shapes = set_name(set);
-            // A point whose test cannot run is left out, said, and the surface made of the rest;
-            // its finished tests stay in the store.
-            try {
-              out.design.push_back(runner.run(p));
-            } catch (const std::runtime_error& e) {
-              out.failed.push_back(point_label(p, sets > 1) + ": " + e.what());
-              if (progress) progress("left out: " + out.failed.back());
-              continue;
-            }
-            out.tests_run += out.design.back().tests - out.design.back().reused;
-            out.tests_reused += out.design.back().reused;
+            points.push_back(p);
           }
+  std::vector<std::vector<Test>> tests;
+  std::vector<Test> all;
+  for (const CalibrationPoint& p : points) {
+    tests.push_back(runner.tests_of(p));
+    all.insert(all.end(), tests.back().begin(), tests.back().end());
+  }
+  const int held = runner.queue(all);
+  if (queue_only) {
+    out.queued = static_cast<int>(all.size()) - held;
+    out.tests_reused = held;
+    return out;
+  }
+  runner.drain();
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    // A point whose test did not run is left out, said, and the surface made of the rest;
+    // its finished tests stay in the store.
+    try {
+      out.design.push_back(runner.measure(points[k], tests[k]));
+    } catch (const std::runtime_error& e) {
+      out.failed.push_back(point_label(points[k], sets > 1) + ": " + e.what());
+      if (progress) progress("left out: " + out.failed.back());
+      continue;
+    }
+    out.tests_run += out.design.back().tests - out.design.back().reused;
+    out.tests_reused += out.design.back().reused;
+  }
   std::set<double> frictions;
   std::vector<std::set<double>> frictions_of(static_cast<std::size_t>(sets));
   for (const CalibrationPoint& p : out.design) frictions.insert(p.friction), frictions_of[static_cast<std::size_t>(p.shape_set)].insert(p.friction);
@@ -473,7 +531,10 @@ CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_p
   out.predicted_friction_angle = phi_at(prop.friction);
   out.predicted_cohesion = Surface::eval(out.pi_c_coef, row) * runner.reference();
   out.predicted_e50 = stiff ? Surface::eval(out.pi_e_coef, row) * prop.kn : std::numeric_limits<double>::quiet_NaN();
-  out.achieved = runner.run(prop);
+  const std::vector<Test> verify = runner.tests_of(prop);
+  runner.queue(verify);
+  runner.drain();
+  out.achieved = runner.measure(prop, verify);
   out.tests_run += out.achieved.tests - out.achieved.reused;
   out.tests_reused += out.achieved.reused;
   return out;

@@ -1,9 +1,10 @@
 // Calibration of the contact micro-parameters against a soil's strength (PAPER.md §2.3):
 // biaxial tests over a design of micro-parameters, a response surface in the dimensionless
 // groups of the dimensional analysis, the parameters that hit the targets, and a fresh run
-// that verifies them. Every test goes through the store's biaxial_tests table by key, so a
-// calibration that stops resumes where it was and one that asks for a test already run
-// reuses it.
+// that verifies them. Every test is a job of the store's queue (study "calibration.NAME"),
+// done by this process's job slots and by any `regolith run` that shares the store, and its
+// result lands in the biaxial_tests table by key: a calibration that stops resumes where it
+// was, one that asks for a test already run reuses it, and several machines can share one.
 //
 // Dimensionless groups (the paper's Buckingham analysis; its exact forms are garbled, these
 // are the project's): with 2D stiffnesses in N/m per m (= Pa),
@@ -17,6 +18,8 @@
 // E50 target as kn = E50 / Pi_E.
 #pragma once
 
+#include <functional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -27,6 +30,7 @@ namespace runner {
 
 struct CalibrationSpec {
   std::string name, description, fidelity = "draft", source;
+  std::string text;               // the file as read: the study's spec
   dem::scenes::BiaxialSpec test;  // sigma3 is set per test
   BedOptions bed;                 // the grains; friction, kn, ks, rolling friction come from the design
   std::vector<double> sigma3{13e3, 26e3, 52e3};  // Pa
@@ -77,12 +81,24 @@ struct CalibrationResult {
   // Set when the targets lie outside what the design reaches: why, and what to widen. The
   // design and the surface are there; nothing was proposed or verified.
   std::string unreachable;
+  std::string study;  // the store's study that holds the tests
+  int queued = 0;     // with queue_only: tests queued that the store did not hold (tests_reused: those it did)
 };
 
-// Runs (or reuses) the design and the verification through the store at db_path.
-// progress(line) says what runs. When the targets lie outside what the design reaches, the
-// result says so in `unreachable` (naming the range and the key to widen).
+// A calibration stopped by a signal or by a store that cannot be written; what finished is kept.
+struct CalibrationStopped : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The study that holds a calibration's tests: "calibration." and its name.
+std::string study_name(const CalibrationSpec& spec);
+
+// Queues the design's tests in the store at db_path, runs them (threads job slots; 0 = all
+// cores) with whatever other runners join, fits, and queues and runs the verification.
+// progress(line) says what it waits for and what it leaves out. When the targets lie outside
+// what the design reaches, the result says so in `unreachable` (naming the range and the key
+// to widen). queue_only: the design's tests are queued and nothing runs.
 CalibrationResult calibrate(const CalibrationSpec& spec, const std::string& db_path, int threads,
-                            const std::function<void(const std::string&)>& progress = {});
+                            const std::function<void(const std::string&)>& progress = {}, bool queue_only = false);
 
 }  // namespace runner

@@ -18,6 +18,7 @@ namespace fs = std::filesystem;
 struct CalibrateCommand {
   std::string file, db = "regolith.db", out, format = "table";
   int threads = 0;
+  bool queue_only = false;
 };
 
 void point_json(Json& j, const CalibrationPoint& p) {
@@ -53,9 +54,31 @@ std::string point_line(const CalibrationPoint& p, bool with_shapes) {
 void run_calibrate(const CalibrateCommand& c) {
   const CalibrationSpec spec = load_calibration(c.file);
   const bool quiet = c.format == "json";
-  const CalibrationResult r = calibrate(spec, c.db, c.threads, [&](const std::string& what) {
-    if (!quiet) std::fprintf(stderr, "biaxial test: %s\n", what.c_str());
-  });
+  CalibrationResult r;
+  try {
+    r = calibrate(spec, c.db, c.threads, [&](const std::string& what) {
+      if (!quiet) std::fprintf(stderr, "regolith calibrate: %s\n", what.c_str());
+    }, c.queue_only);
+  } catch (const CalibrationStopped& e) {
+    std::fprintf(stderr, "regolith %s\n", e.what());
+    g_exit_code = 130;
+    return;
+  }
+  if (c.queue_only) {
+    if (quiet) {
+      Json q;
+      q.begin_object().field("calibration", spec.name).field("study", r.study).field("queued", r.queued);
+      q.field("tests_reused", r.tests_reused).end_object();
+      std::printf("%s\n", q.str().c_str());
+      return;
+    }
+    std::printf("calibration %s: %d design tests queued in %s (study %s), %d already done\n"
+                "  run them: regolith run --db %s --study %s   (on every machine that shares the store)\n"
+                "  then:     regolith calibrate %s --db %s   fits, and queues and runs the verification\n",
+                spec.name.c_str(), r.queued, c.db.c_str(), r.study.c_str(), r.tests_reused, c.db.c_str(), r.study.c_str(),
+                c.file.c_str(), c.db.c_str());
+    return;
+  }
   Json j;
   j.begin_object().field("calibration", spec.name).field("fidelity", spec.fidelity).field("size_scale", spec.bed.size_scale);
   j.key("targets").begin_object().field("cohesion_Pa", spec.cohesion).field("friction_angle_deg", spec.friction_angle);
@@ -151,9 +174,13 @@ void add_calibrate_command(CLI::App& app) {
       "design of friction mu, stiffness kn, kn/ks, shape sets (clumps) or rolling friction (disks) at several\n"
       "confining pressures; the Mohr-Coulomb c and phi of each point; a least-squares surface of phi, c / sigma_ref\n"
       "and E50 / kn in mu, kn/ks and mu_r, with an offset per shape set; the parameters where it meets the targets\n"
-      "(the first shape set, in the file's order, that reaches them); a fresh run of them. Every\n"
-      "test is kept in the store (table biaxial_tests) by key: a stopped calibration resumes, and a test\n"
-      "asked for again is reused.\n\n"
+      "(the first shape set, in the file's order, that reaches them); a fresh run of them.\n\n"
+      "Every test is a job of the store's queue, in the study calibration.NAME, and its result is kept in the\n"
+      "table biaxial_tests by key. This command runs them on --threads job slots, one test per slot; any\n"
+      "`regolith run --study calibration.NAME` sharing the store (another machine's, on a shared disk) takes\n"
+      "tests from the same queue. Ctrl-C stops it: the finished tests are kept, and the same command goes\n"
+      "on from there. A test asked for again (by this or another calibration) is reused. With --queue, the\n"
+      "design's tests are queued and nothing runs: start runners, then calibrate again to fit.\n\n"
       "The file (TOML):\n"
       "  [calibration] name, description, fidelity (draft | standard | paper: the grain size), sigma3 = [Pa, ...],\n"
       "                reference_sigma3, seeds, width, height, inertial_number, max_strain, platen_kn, shape_model\n"
@@ -165,7 +192,8 @@ void add_calibrate_command(CLI::App& app) {
       "Example: studies/calibrate_table2.toml");
   cmd->add_option("file", c->file, "calibration file (TOML)")->required();
   cmd->add_option("--db", c->db, "store that keeps the tests")->capture_default_str();
-  cmd->add_option("--threads", c->threads, "worker threads (0 = all cores)")->capture_default_str();
+  cmd->add_option("--threads", c->threads, "job slots, one test each (0 = all cores)")->capture_default_str();
+  cmd->add_flag("--queue", c->queue_only, "only queue the design's tests (for `regolith run --study calibration.NAME`), run nothing");
   cmd->add_option("--out", c->out, "write design.csv and calibration.json to this folder");
   cmd->add_option("--format", c->format, "table or json")->check(CLI::IsMember({"table", "json"}))->capture_default_str();
   cmd->callback([c] { run_calibrate(*c); });

@@ -1,7 +1,7 @@
 // `regolith run`: works through the store's pending jobs on all cores. Each job slot claims
 // a job atomically (so any number of runner processes share one store), builds or loads its
-// bed, runs the wheel test in its own oneTBB arena, checkpoints it at intervals, and writes
-// everything it measured in one transaction. SIGINT/SIGTERM checkpoint the running jobs and
+// bed, runs the wheel test (or a calibration's biaxial test) in its own oneTBB arena,
+// checkpoints it at intervals, and writes everything it measured in one transaction. SIGINT/SIGTERM checkpoint the running jobs and
 // put them back in the queue; a job resumed from a checkpoint ends with the same bits.
 #include <unistd.h>
 
@@ -14,6 +14,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
@@ -23,8 +24,10 @@
 
 #include "db/store.hpp"
 #include "dem/scenes/bed.hpp"
+#include "dem/scenes/biaxial.hpp"
 #include "dem/scenes/wheel.hpp"
 #include "dem/world.hpp"
+#include "runner/biaxial_job.hpp"
 #include "runner/cli.hpp"
 #include "runner/commands.hpp"
 #include "runner/study.hpp"
@@ -92,6 +95,8 @@ std::vector<std::uint8_t> interleave(std::initializer_list<const std::vector<T>*
   return out;
 }
 
+std::string engine_version() { return "regolith 0.1.0, physics " + std::to_string(dem::kPhysicsVersion); }
+
 db::ResultRow result_row(const dem::scenes::WheelResult& r, const WheelSetup& setup, const std::string& bed_key, double bed_seconds,
                          double wall, double rate) {
   db::ResultRow row;
@@ -137,7 +142,7 @@ db::ResultRow result_row(const dem::scenes::WheelResult& r, const WheelSetup& se
                      {"wall_seconds", wall},
                      {"element_steps_per_s", rate}});
   row.texts = {{"bed_key", bed_key},
-               {"engine_version", "regolith 0.1.0, physics " + std::to_string(dem::kPhysicsVersion)}};
+               {"engine_version", engine_version()}};
   return row;
 }
 
@@ -237,6 +242,7 @@ class Slot {
   // (run_job reports why).
   static std::string job_bed_key(const db::Claim& c) {
     try {
+      if (is_biaxial_params(c.params)) return dem::scenes::bed_key(resolve(biaxial_job_from_params(c.params)).sample);
       return dem::scenes::bed_key(resolve(inputs_from_params(c.params)).bed);
     } catch (const std::exception&) {
       return "";
@@ -318,92 +324,148 @@ class Slot {
     }
   }
 
-  void run_job(const db::Claim& c, int threads) {
+  // A wheel test: its bed (built once per process), the test, checkpoints at intervals,
+  // and everything it measured in one transaction.
+  void run_wheel(const db::Claim& c, int threads) {
     const auto t0 = clock_type::now();
-    try {
-      const WheelSetup setup = resolve(inputs_from_params(c.params));
-      TbbExecutor ex(threads);
-      std::unique_ptr<dem::scenes::WheelTest> test;
-      double bed_seconds = 0;
-      std::string bed_key = dem::scenes::bed_key(setup.bed);
-      double before = 0;  // wall time of earlier attempts, up to the checkpoint this one resumes from
-      if (c.has_checkpoint) {
-        std::optional<db::Store::Checkpoint> cp;
-        {
-          Timer t(store_seconds_);
-          cp = store_.checkpoint(c.id);
-        }
-        if (cp) {
-          try {
-            test = std::make_unique<dem::scenes::WheelTest>(setup.test, setup.bed, cp->state, &ex);
-            before = cp->seconds;
-          } catch (const std::runtime_error& e) {
-            note("job " + std::to_string(c.id) + ": its checkpoint is unreadable (" + e.what() + "); starting afresh");
-          }
-          if (test) store_.note_resume(c.id);
-        }
-      }
-      if (!test) {
-        const auto bed = bed_for(setup.bed, ex, bed_seconds);
-        show("place", 0, 0);
-        test = std::make_unique<dem::scenes::WheelTest>(setup.test, *bed, setup.bed, &ex);
-      }
-      auto last_checkpoint = clock_type::now(), last_progress = clock_type::now();
-      const double elements = static_cast<double>(test->world().element_count());
-      std::int64_t steps = 0;
-      const auto run_start = clock_type::now();
-      while (!test->advance(200)) {
-        steps += 200;
-        const auto now = clock_type::now();
-        const double rate = elements * static_cast<double>(steps) / std::chrono::duration<double>(now - run_start).count();
-        show(dem::scenes::to_string(test->phase()), test->progress(), rate);
-        if (stopping()) {
-          Timer t(store_seconds_);
-          store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress(),
-                                 before + std::chrono::duration<double>(clock_type::now() - t0).count());
-          store_.release(c.id, c.token);
-          std::lock_guard lock(sh_.m);
-          ++sh_.stopped;
-          return;
-        }
-        if (std::chrono::duration<double>(now - last_checkpoint).count() >= sh_.opt->checkpoint_s) {
-          Timer t(store_seconds_);
-          if (!store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress(),
-                                      before + std::chrono::duration<double>(clock_type::now() - t0).count())) {
-            note("job " + std::to_string(c.id) + " was taken from this runner (cancelled, or requeued after a missed heartbeat)");
-            return;
-          }
-          last_checkpoint = clock_type::now();
-        } else if (std::chrono::duration<double>(now - last_progress).count() >= 5) {
-          Timer t(store_seconds_);
-          store_.set_progress(c.id, c.token, dem::scenes::to_string(test->phase()), test->progress());
-          last_progress = now;
-        }
-      }
-      const dem::scenes::WheelResult& r = test->result();
-      const double wall = before + std::chrono::duration<double>(clock_type::now() - t0).count();
-      const double run_s = std::chrono::duration<double>(clock_type::now() - run_start).count();
-      const double rate = run_s > 0 ? elements * static_cast<double>(steps) / run_s : 0;
-      std::vector<db::SeriesRow> series;
-      for (const auto& s : r.series)
-        series.push_back({s.t, s.x, s.drawbar_pull, s.vertical, s.torque, s.torque_paper, s.sinkage, s.lug_sinkage, s.slip});
-      std::vector<db::SnapshotRow> snaps;
-      for (const auto& s : r.snapshots) {
-        db::SnapshotRow row{s.t, s.wheel_x, s.wheel_y, s.wheel_angle, static_cast<std::int64_t>(s.x.size()),
-                            static_cast<std::int64_t>(s.cx.size()), {}, {}, {}, {}};
-        row.element_data = interleave<float>({&s.x, &s.y, &s.r, &s.vx, &s.vy});
-        row.element_body = interleave<std::int32_t>({&s.body});
-        if (!s.cx.empty()) row.contact_data = interleave<float>({&s.cx, &s.cy, &s.cfx, &s.cfy}), row.contact_pairs = interleave<std::int32_t>({&s.ca, &s.cb});
-        snaps.push_back(std::move(row));
-      }
-      bool stored = false;
+    const WheelSetup setup = resolve(inputs_from_params(c.params));
+    TbbExecutor ex(threads);
+    std::unique_ptr<dem::scenes::WheelTest> test;
+    double bed_seconds = 0;
+    std::string bed_key = dem::scenes::bed_key(setup.bed);
+    double before = 0;  // wall time of earlier attempts, up to the checkpoint this one resumes from
+    if (c.has_checkpoint) {
+      std::optional<db::Store::Checkpoint> cp;
       {
         Timer t(store_seconds_);
-        stored = finish_with_retries(c, result_row(r, setup, bed_key, bed_seconds, wall, rate), series, snaps);
+        cp = store_.checkpoint(c.id);
       }
-      std::lock_guard lock(sh_.m);
-      if (stored) ++sh_.done;
-      sh_.job_seconds += wall - before;  // this process's share
+      if (cp) {
+        try {
+          test = std::make_unique<dem::scenes::WheelTest>(setup.test, setup.bed, cp->state, &ex);
+          before = cp->seconds;
+        } catch (const std::runtime_error& e) {
+          note("job " + std::to_string(c.id) + ": its checkpoint is unreadable (" + e.what() + "); starting afresh");
+        }
+        if (test) store_.note_resume(c.id);
+      }
+    }
+    if (!test) {
+      const auto bed = bed_for(setup.bed, ex, bed_seconds);
+      show("place", 0, 0);
+      test = std::make_unique<dem::scenes::WheelTest>(setup.test, *bed, setup.bed, &ex);
+    }
+    auto last_checkpoint = clock_type::now(), last_progress = clock_type::now();
+    const double elements = static_cast<double>(test->world().element_count());
+    std::int64_t steps = 0;
+    const auto run_start = clock_type::now();
+    while (!test->advance(200)) {
+      steps += 200;
+      const auto now = clock_type::now();
+      const double rate = elements * static_cast<double>(steps) / std::chrono::duration<double>(now - run_start).count();
+      show(dem::scenes::to_string(test->phase()), test->progress(), rate);
+      if (stopping()) {
+        Timer t(store_seconds_);
+        store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress(),
+                               before + std::chrono::duration<double>(clock_type::now() - t0).count());
+        store_.release(c.id, c.token);
+        std::lock_guard lock(sh_.m);
+        ++sh_.stopped;
+        return;
+      }
+      if (std::chrono::duration<double>(now - last_checkpoint).count() >= sh_.opt->checkpoint_s) {
+        Timer t(store_seconds_);
+        if (!store_.save_checkpoint(c.id, c.token, test->save(), dem::scenes::to_string(test->phase()), test->progress(),
+                                    before + std::chrono::duration<double>(clock_type::now() - t0).count())) {
+          note("job " + std::to_string(c.id) + " was taken from this runner (cancelled, or requeued after a missed heartbeat)");
+          return;
+        }
+        last_checkpoint = clock_type::now();
+      } else if (std::chrono::duration<double>(now - last_progress).count() >= 5) {
+        Timer t(store_seconds_);
+        store_.set_progress(c.id, c.token, dem::scenes::to_string(test->phase()), test->progress());
+        last_progress = now;
+      }
+    }
+    const dem::scenes::WheelResult& r = test->result();
+    const double wall = before + std::chrono::duration<double>(clock_type::now() - t0).count();
+    const double run_s = std::chrono::duration<double>(clock_type::now() - run_start).count();
+    const double rate = run_s > 0 ? elements * static_cast<double>(steps) / run_s : 0;
+    std::vector<db::SeriesRow> series;
+    for (const auto& s : r.series)
+      series.push_back({s.t, s.x, s.drawbar_pull, s.vertical, s.torque, s.torque_paper, s.sinkage, s.lug_sinkage, s.slip});
+    std::vector<db::SnapshotRow> snaps;
+    for (const auto& s : r.snapshots) {
+      db::SnapshotRow row{s.t, s.wheel_x, s.wheel_y, s.wheel_angle, static_cast<std::int64_t>(s.x.size()),
+                          static_cast<std::int64_t>(s.cx.size()), {}, {}, {}, {}};
+      row.element_data = interleave<float>({&s.x, &s.y, &s.r, &s.vx, &s.vy});
+      row.element_body = interleave<std::int32_t>({&s.body});
+      if (!s.cx.empty()) row.contact_data = interleave<float>({&s.cx, &s.cy, &s.cfx, &s.cfy}), row.contact_pairs = interleave<std::int32_t>({&s.ca, &s.cb});
+      snaps.push_back(std::move(row));
+    }
+    bool stored = false;
+    {
+      Timer t(store_seconds_);
+      stored = finish_with_retries(c, result_row(r, setup, bed_key, bed_seconds, wall, rate), series, snaps);
+    }
+    std::lock_guard lock(sh_.m);
+    if (stored) ++sh_.done;
+    sh_.job_seconds += wall - before;  // this process's share
+  }
+
+  // A biaxial test (a calibration's): its sample from the beds (built once per process, as a
+  // wheel job's bed), the test, and its biaxial_tests row with the job's results in one
+  // transaction. A test is short and is not checkpointed: a stopped one starts again. A test
+  // that the store holds already (a calibration run before calibrations queued their tests)
+  // is taken as it is.
+  void run_biaxial(const db::Claim& c, int threads) {
+    const auto t0 = clock_type::now();
+    const BiaxialSetup setup = resolve(biaxial_job_from_params(c.params));
+    TbbExecutor ex(threads);
+    std::optional<db::BiaxialRow> row;
+    {
+      Timer t(store_seconds_);
+      row = store_.biaxial_test(setup.key);
+    }
+    double bed_seconds = 0;
+    if (!row || row->spec != setup.spec) {
+      const auto bed = bed_for(setup.sample, ex, bed_seconds);
+      const auto t1 = clock_type::now();
+      auto last_progress = t1;
+      const dem::scenes::BiaxialResult r =
+          dem::scenes::run_biaxial_test(setup.test, *bed, setup.sample, &ex, [&](const char* phase, double x) {
+            if (stopping()) throw Stopped{};
+            show(phase, x, 0);
+            const auto now = clock_type::now();
+            if (std::chrono::duration<double>(now - last_progress).count() >= 5) {
+              Timer t(store_seconds_);
+              store_.set_progress(c.id, c.token, phase, x);
+              last_progress = now;
+            }
+          });
+      row = biaxial_row(r, setup, std::chrono::duration<double>(clock_type::now() - t1).count());
+    }
+    const double wall = std::chrono::duration<double>(clock_type::now() - t0).count();
+    db::ResultRow result;
+    double elements = 0;
+    for (const auto& [name, v] : row->numbers)
+      if (name == "elements") elements = v;
+    result.numbers = {{"elements", elements}, {"bed_seconds", bed_seconds}, {"wall_seconds", wall}};
+    result.texts = {{"bed_key", dem::scenes::bed_key(setup.sample)}, {"engine_version", engine_version()}};
+    bool stored = false;
+    {
+      Timer t(store_seconds_);
+      stored = finish_with_retries(c, result, {}, {}, &*row);
+    }
+    std::lock_guard lock(sh_.m);
+    if (stored) ++sh_.done;
+    sh_.job_seconds += wall;
+  }
+
+  void run_job(const db::Claim& c, int threads) {
+    try {
+      if (is_biaxial_params(c.params)) run_biaxial(c, threads);
+      else run_wheel(c, threads);
     } catch (const Stopped&) {
       give_back(c);
       std::lock_guard lock(sh_.m);
@@ -444,10 +506,10 @@ class Slot {
   // A finished job's results are worth a few tries against a busy store; a full or
   // read-only one will not change by waiting.
   bool finish_with_retries(const db::Claim& c, const db::ResultRow& row, const std::vector<db::SeriesRow>& series,
-                           const std::vector<db::SnapshotRow>& snaps) {
+                           const std::vector<db::SnapshotRow>& snaps, const db::BiaxialRow* biaxial = nullptr) {
     for (int attempt = 1;; ++attempt) {
       try {
-        return store_.finish(c.id, c.token, row, series, snaps);
+        return store_.finish(c.id, c.token, row, series, snaps, biaxial);
       } catch (const db::Error& e) {
         if (attempt == 5 || e.code != SQLITE_BUSY) throw;
         note("job " + std::to_string(c.id) + ": storing its results failed (" + e.what() + "); trying again");
@@ -495,7 +557,9 @@ std::string duration(double s) {
 
 }  // namespace
 
-void run_jobs(const RunOptions& o) {
+bool stop_requested() { return g_stop != 0; }
+
+RunSummary run_jobs(const RunOptions& o) {
   if (o.threads < 0) throw std::invalid_argument("--threads = " + std::to_string(o.threads) + " must be >= 0 (0 = all cores)");
   if (!(o.checkpoint_s > 0)) throw std::invalid_argument("--checkpoint-s must be > 0");
   if (!(o.stale_s >= 3 * kHeartbeatSeconds))
@@ -560,8 +624,11 @@ void run_jobs(const RunOptions& o) {
     std::string eta = "-";
     if (finished > 0 && remaining > 0) eta = duration(elapsed / (finished + running_cost) * (remaining - running_cost));
     char totals[256];
-    std::snprintf(totals, sizeof totals, "jobs %d/%d done, %d failed attempts, %d running, ETA %s, %.3g element-steps/s, %s elapsed",
-                  done_before + sh.done, total, sh.failed, running, eta.c_str(), rate, duration(elapsed).c_str());
+    // Biaxial tests do not count their steps: a rate is shown only when wheel tests give one.
+    char speed[48] = "";
+    if (rate > 0) std::snprintf(speed, sizeof speed, ", %.3g element-steps/s", rate);
+    std::snprintf(totals, sizeof totals, "jobs %d/%d done, %d failed attempts, %d running, ETA %s%s, %s elapsed",
+                  done_before + sh.done, total, sh.failed, running, eta.c_str(), speed, duration(elapsed).c_str());
     if (tty) {
       for (int k = 0; k < drawn; ++k) std::fprintf(stderr, "\033[1A\033[2K");
       drawn = 0;
@@ -571,8 +638,10 @@ void run_jobs(const RunOptions& o) {
         for (std::size_t k = 0; k < sh.slots.size(); ++k) {
           const SlotView& v = sh.slots[k];
           if (!v.busy) continue;
-          std::fprintf(stderr, "  [%zu] %-40.40s %-10s %5.1f %%  %.3g el-steps/s  (%d thread%s)\n", k + 1, v.label.c_str(),
-                       v.phase.c_str(), 100 * v.progress, v.rate, v.threads, v.threads == 1 ? "" : "s");
+          char slot_speed[48] = "";
+          if (v.rate > 0) std::snprintf(slot_speed, sizeof slot_speed, "  %.3g el-steps/s", v.rate);
+          std::fprintf(stderr, "  [%zu] %-40.40s %-11s %5.1f %%%s  (%d thread%s)\n", k + 1, v.label.c_str(), v.phase.c_str(),
+                       100 * v.progress, slot_speed, v.threads, v.threads == 1 ? "" : "s");
           ++drawn;
         }
       std::fprintf(stderr, "%s\n", totals);
@@ -624,6 +693,7 @@ void run_jobs(const RunOptions& o) {
   const double overhead = sh.job_seconds > 0 ? 100 * sh.store_seconds / sh.job_seconds : 0;
   std::fprintf(stderr, "regolith run: %d done, %d failed attempts, %d stopped and queued again; store time %.2f s of %.1f s job time (%.2f %%)\n",
                sh.done, sh.failed, sh.stopped, sh.store_seconds, sh.job_seconds, overhead);
+  const RunSummary summary{sh.done, sh.failed, sh.stopped, sh.halt.load(), g_stop != 0};
   if (sh.halt) {
     std::fprintf(stderr,
                  "regolith run: stopped because the store cannot be written: %s\n"
@@ -635,6 +705,7 @@ void run_jobs(const RunOptions& o) {
   } else if (sh.failed > 0) {
     g_exit_code = 1;
   }
+  return summary;
 }
 
 void add_run_command(CLI::App& app) {

@@ -19,9 +19,16 @@ struct RunOptions {
   double checkpoint_s = 60, stale_s = 120, log_s = 30;
   double max_store_mb = 0;  // 0: no limit
 };
+struct RunSummary {
+  int done = 0, failed = 0, stopped = 0;  // jobs finished, failed attempts, jobs given back to the queue
+  bool halted = false;                   // the store could not be written
+  bool signalled = false;                // SIGINT or SIGTERM asked the runner to stop
+};
 // Works through the pending jobs; sets g_exit_code to 130 when a signal stopped it, 1 when
 // an attempt failed or the store could not be written.
-void run_jobs(const RunOptions& o);
+RunSummary run_jobs(const RunOptions& o);
+// A signal has asked the runner to stop (run_jobs installs the handler).
+bool stop_requested();
 
 struct FitCommand {
   std::string db = "regolith.db", study, models = "all", by, quantities = "all", soil = "li2010", radius = "rim", loss = "none",

@@ -5,10 +5,6 @@
 #include "db/sqlite.hpp"
 #include "runner/cli.hpp"
 
-namespace runner {
-int g_exit_code = 0;
-}
-
 int main(int argc, char** argv) {
   CLI::App app{
       "regolith runs small 2D discrete-element simulations of a lugged rover wheel on lunar regolith\n"

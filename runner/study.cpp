@@ -16,6 +16,7 @@
 #include "dem/scenes/bed.hpp"
 #include "dem/world.hpp"
 #include "runner/fidelity.hpp"
+#include "runner/flat_json.hpp"
 #include "runner/json.hpp"
 
 namespace runner {
@@ -463,106 +464,47 @@ std::string job_identity(const std::string& canonical) {
 }
 
 WheelInputs inputs_from_params(const std::string& canonical) {
-  // The canonical form is a flat JSON object of numbers, strings, booleans and lists of them;
-  // this reads exactly that subset.
   WheelInputs in;
   for (const ParamDef& d : param_defs())  // a key left out of the identity holds its neutral value
     if (d.neutral) d.set(in, *d.neutral);
-  std::size_t at = 0;
-  const auto fail = [&](const std::string& why) -> void {
-    throw std::invalid_argument("job parameters are damaged at byte " + std::to_string(at) + ": " + why);
-  };
-  const auto skip = [&] {
-    while (at < canonical.size() && (canonical[at] == ' ' || canonical[at] == '\n')) ++at;
-  };
-  const auto expect = [&](char c) {
-    skip();
-    if (at >= canonical.size() || canonical[at] != c) fail(std::string("expected '") + c + "'");
-    ++at;
-  };
-  const auto string = [&]() {
-    expect('"');
-    std::string s;
-    while (at < canonical.size() && canonical[at] != '"') {
-      char c = canonical[at++];
-      if (c == '\\') {
-        if (at >= canonical.size()) fail("escape");
-        const char e = canonical[at++];
-        if (e == 'n') c = '\n';
-        else if (e == 't') c = '\t';
-        else if (e == 'u') {
-          if (at + 4 > canonical.size()) fail("escape");
-          c = static_cast<char>(std::stoi(canonical.substr(at, 4), nullptr, 16));
-          at += 4;
-        } else c = e;
-      }
-      s += c;
-    }
-    expect('"');
-    return s;
-  };
-  const auto scalar = [&]() -> std::string {
-    skip();
-    const std::size_t from = at;
-    while (at < canonical.size() && std::string(",]}").find(canonical[at]) == std::string::npos) ++at;
-    return canonical.substr(from, at - from);
-  };
-  const auto to_double = [&](const std::string& t) {
-    double v = 0;
-    const auto r = std::from_chars(t.data(), t.data() + t.size(), v);
-    if (r.ec != std::errc() || r.ptr != t.data() + t.size()) fail("'" + t + "' is not a number");
-    return v;
-  };
+  const auto members = read_flat_json(canonical);
+  for (const auto& [key, v] : members)  // only other kinds of job name theirs
+    if (key == "kind")
+      throw std::invalid_argument("the job is a " + v.text + " test, not a wheel test (its study is a calibration's: regolith calibrate reads it)");
   std::set<std::string> seen;
-  expect('{');
-  while (true) {
-    skip();
-    if (at < canonical.size() && canonical[at] == '}') break;
-    if (!seen.empty()) expect(',');
-    const std::string key = string();
-    expect(':');
+  for (const auto& [key, v] : members) {
     const ParamDef* d = find_param(key);
-    if (!d) fail("unknown key '" + key + "'");
+    if (!d) throw std::invalid_argument("job parameters are damaged: unknown key '" + key + "'");
     seen.insert(key);
-    skip();
+    const auto want = [&](FlatValue::Kind k, const char* what) {
+      if (v.kind != k) throw std::invalid_argument("job parameters are damaged: " + key + " must be " + what);
+    };
     switch (d->kind) {
-      case Kind::number: d->set(in, to_double(scalar())); break;
-      case Kind::integer: {
-        const std::string t = scalar();
-        long long v = 0;
-        const auto r = std::from_chars(t.data(), t.data() + t.size(), v);
-        if (r.ec != std::errc() || r.ptr != t.data() + t.size()) fail("'" + t + "' is not an integer");
-        d->set(in, v);
+      case Kind::number: d->set(in, flat_number(key, v)); break;
+      case Kind::integer: d->set(in, flat_integer(key, v)); break;
+      case Kind::boolean:
+        if (v.kind != FlatValue::Kind::scalar || (v.text != "true" && v.text != "false"))
+          throw std::invalid_argument("job parameters are damaged: " + key + " = '" + v.text + "' is not a boolean");
+        d->set(in, v.text == "true");
         break;
-      }
-      case Kind::boolean: {
-        const std::string t = scalar();
-        if (t != "true" && t != "false") fail("'" + t + "' is not a boolean");
-        d->set(in, t == "true");
-        break;
-      }
-      case Kind::text: d->set(in, string()); break;
-      case Kind::numbers:
-      case Kind::texts: {
-        expect('[');
+      case Kind::text: want(FlatValue::Kind::string, "a string"); d->set(in, v.text); break;
+      case Kind::numbers: {
+        want(FlatValue::Kind::list, "a list of numbers");
         std::vector<double> xs;
-        std::vector<std::string> ss;
-        skip();
-        while (at < canonical.size() && canonical[at] != ']') {
-          if (!xs.empty() || !ss.empty()) expect(',');
-          if (d->kind == Kind::numbers) xs.push_back(to_double(scalar()));
-          else ss.push_back(string());
-          skip();
-        }
-        expect(']');
-        if (d->kind == Kind::numbers) d->set(in, xs);
-        else d->set(in, ss);
+        for (const std::string& item : v.items) xs.push_back(flat_number(key, FlatValue{FlatValue::Kind::scalar, item, {}, {}}));
+        d->set(in, xs);
         break;
       }
+      case Kind::texts:
+        want(FlatValue::Kind::list, "a list of strings");
+        for (bool q : v.quoted)
+          if (!q) throw std::invalid_argument("job parameters are damaged: " + key + " must hold strings");
+        d->set(in, v.items);
+        break;
     }
   }
   for (const ParamDef& d : param_defs())
-    if (!d.neutral && !seen.count(d.key)) fail("the key " + d.key + " is missing");
+    if (!d.neutral && !seen.count(d.key)) throw std::invalid_argument("job parameters are damaged: the key " + d.key + " is missing");
   return in;
 }
 

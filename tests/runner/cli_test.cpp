@@ -209,7 +209,7 @@ TEST(Cli, BiaxialRejectsBadInputNamingIt) {
 
 namespace {
 
-TEST(Cli, CalibrateFindsTheFrictionForATargetAndReusesItsTestsWhenAskedAgain) {
+TEST(Cli, CalibrateQueuesItsTestsFindsTheFrictionForATargetAndReusesThemWhenAskedAgain) {
   const std::string dir = testing::TempDir() + "/cli_calibrate";
   std::filesystem::create_directories(dir);
   const std::string file = dir + "/tiny.toml", db = dir + "/cal.db";
@@ -226,9 +226,21 @@ TEST(Cli, CalibrateFindsTheFrictionForATargetAndReusesItsTestsWhenAskedAgain) {
     std::fclose(f);
   };
   write(18.0, "");
+  // The design's four tests go into the store's queue, and a runner does them as it does a
+  // study's wheel tests.
+  const Result queued = run("calibrate " + file + " --db " + db + " --queue --format json");
+  ASSERT_EQ(queued.code, 0) << queued.out;
+  EXPECT_NE(queued.out.find("\"study\":\"calibration.tiny\",\"queued\":4,\"tests_reused\":0"), std::string::npos) << queued.out;
+  const Result worker = run("run --db " + db + " --study calibration.tiny --threads 2", true);
+  ASSERT_EQ(worker.code, 0) << worker.out;
+  EXPECT_NE(worker.out.find("regolith run: 4 done, 0 failed attempts"), std::string::npos) << worker.out;
+  const Result wheel_only = run("fit calibration.tiny --db " + db, true);
+  EXPECT_NE(wheel_only.code, 0);
+  EXPECT_NE(wheel_only.out.find("not a wheel test"), std::string::npos) << wheel_only.out;
+  // The calibration takes the runner's four and runs only the verification's two.
   const Result r = run("calibrate " + file + " --db " + db + " --format json --threads 2");
   ASSERT_EQ(r.code, 0) << r.out;
-  EXPECT_NE(r.out.find("\"tests_run\":6"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"tests_run\":2,\"tests_reused\":4"), std::string::npos) << r.out;
   // The proposal lies between the design's frictions, where the surface meets the target.
   const auto at = r.out.find("\"proposed\":{\"friction\":");
   ASSERT_NE(at, std::string::npos) << r.out;

@@ -7,6 +7,7 @@
 #include <set>
 #include <string>
 
+#include "runner/biaxial_job.hpp"
 #include "runner/calibrate.hpp"
 #include "runner/study.hpp"
 
@@ -110,6 +111,41 @@ TEST(Study, CanonicalParametersRoundTrip) {
   EXPECT_NE(p.find("\"snapshots\":[0.25,1]"), std::string::npos) << p;
   EXPECT_NE(p.find("\"load_gravity\":9.81"), std::string::npos) << p;  // resolved, not left to the reader
   EXPECT_THROW(inputs_from_params("{\"slip\":0.2}"), std::invalid_argument);
+}
+
+TEST(Study, BiaxialJobParametersRoundTripAndNameTheirTest) {
+  BiaxialJob j;
+  j.test.sigma3 = 13e3;
+  j.test.inertial_number = 2.5e-3;
+  j.bed.friction = 0.3;
+  j.bed.ks = 2.5e7;
+  j.bed.shapes = {"lobe2", "lobe4"};
+  j.bed.seed = 7;
+  const std::string p = canonical_params(j);
+  EXPECT_TRUE(is_biaxial_params(p));
+  EXPECT_NE(p.find("\"bed.shapes\":[\"lobe2\",\"lobe4\"]"), std::string::npos) << p;
+  const BiaxialJob back = biaxial_job_from_params(p);
+  EXPECT_EQ(canonical_params(back), p);
+  EXPECT_EQ(resolve(back).key, resolve(j).key);  // the same test, bit for bit
+  EXPECT_EQ(job_identity(back), job_identity(j));
+  BiaxialJob other = j;
+  other.test.sigma3 = 26e3;
+  EXPECT_NE(job_identity(other), job_identity(j));
+  EXPECT_NE(resolve(other).key, resolve(j).key);
+  // A wheel job's reader says what the job is; damaged parameters are refused by name.
+  try {
+    inputs_from_params(p);
+    ADD_FAILURE() << "a biaxial job read as a wheel job";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("not a wheel test"), std::string::npos) << e.what();
+  }
+  std::string missing = p;
+  missing.erase(missing.find("\"bed.seed\":7,"), 13);
+  EXPECT_THROW(biaxial_job_from_params(missing), std::invalid_argument);
+  std::string extra = p;
+  extra.insert(1, "\"bed.colour\":1,");
+  EXPECT_THROW(biaxial_job_from_params(extra), std::invalid_argument);
+  EXPECT_THROW(biaxial_job_from_params(p.substr(0, p.size() - 1)), std::invalid_argument);
 }
 
 TEST(Study, KeysAddedLaterLeaveEarlierIdentitiesAlone) {
