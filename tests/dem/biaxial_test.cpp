@@ -142,5 +142,40 @@ TEST(Biaxial, FrictionAngleGrowsWithTheGrainFriction) {
   }
 }
 
+// Table 1's mould at draft grain size (x 4: about 250 grains) without friction, sheared at the
+// quasi-static limit I = 1e-3 to 6 % axial strain.
+BiaxialResult frictionless(ShapeModel shape) {
+  Small s;
+  s.spec.platen_kn = 5e7;
+  s.spec.inertial_number = 1e-3;
+  s.spec.max_strain = 0.06;
+  s.spec.sigma3 = 26e3;
+  s.bed.size_scale = 4;
+  s.bed.shape_model = shape;
+  s.bed.grain.friction = 0;
+  s.bed.wall.friction = 0;
+  s.bed = biaxial_sample_spec(s.spec, s.bed);
+  return shear(s);
+}
+
+// Frictionless round disks can only slide past each other: what strength the assembly has
+// comes from its fabric, about 5-6 deg in the literature for 2D disk packings (measured here:
+// 4.5 deg, 240 disks).
+TEST(Biaxial, FrictionlessDisksHaveANearZeroFrictionAngle) {
+  const BiaxialResult r = frictionless(ShapeModel::disk);
+  EXPECT_EQ(r.grains, r.elements);
+  EXPECT_GT(r.grains, 200);
+  EXPECT_GT(r.friction_angle, 1.0);
+  EXPECT_LT(r.friction_angle, 7.0);
+}
+
+// The same sample of clumps: without friction too, their lobes interlock (measured: 10.1 deg),
+// above the disks' bound.
+TEST(Biaxial, FrictionlessClumpsInterlockAboveTheDisks) {
+  const BiaxialResult r = frictionless(ShapeModel::clump);
+  EXPECT_GT(r.elements, 3 * r.grains);
+  EXPECT_GT(r.friction_angle, 8.0);
+}
+
 }  // namespace
 }  // namespace dem::scenes
