@@ -200,25 +200,39 @@ class Runner {
     o.db = db_path_;
     o.study = study_name(spec_);
     o.threads = threads_;
-    o.max_attempts = 1;  // a test that fails fails again: its point is left out, saying why
+    // A test that fails fails again (the same bits): its point is left out, saying why and how
+    // to queue it again, without a second try that would cost as much as the first.
+    o.max_attempts = 1;
     const int exit_code = g_exit_code;
+    const auto stopped = [&](const char* why) {
+      return CalibrationStopped(std::string("calibrate: stopped (") + why + "); the finished tests are kept in " + db_path_ +
+                                ": run the same command again to go on");
+    };
+    auto last_said = std::chrono::steady_clock::now() - std::chrono::hours(1);
     while (true) {
-      const RunSummary s = run_jobs(o);
-      g_exit_code = exit_code;  // a failed test leaves its point out; it does not fail the calibration
-      if (s.signalled || s.halted)
-        throw CalibrationStopped(std::string("calibrate: stopped (") + (s.halted ? "the store cannot be written" : "signal") +
-                                 "); the finished tests are kept in " + db_path_ + ": run the same command again to go on");
       int pending = 0, running = 0;
       for (const db::StatusCount& c : store_.counts(o.study)) {
         if (c.status == "pending") pending += c.jobs;
         if (c.status == "running") running += c.jobs;
       }
-      if (pending == 0 && running == 0) return;
-      if (pending == 0) {
-        if (progress_) progress_("waiting for " + std::to_string(running) + " test(s) that other runners hold");
-        for (int k = 0; k < 50 && !stop_requested(); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-        if (stop_requested()) throw CalibrationStopped("calibrate: stopped (signal); the finished tests are kept in " + db_path_ + ": run the same command again to go on");
+      if (pending > 0) {
+        const RunSummary s = run_jobs(o);
+        g_exit_code = exit_code;  // a failed test leaves its point out; it does not fail the calibration
+        if (s.signalled) throw stopped("signal");
+        if (s.halted) throw stopped("the store cannot be written");
+        continue;
       }
+      if (running == 0) return;
+      // Other runners hold the rest. A claim requeues the tests of a runner that died (or
+      // stopped heartbeating); one taken here goes straight back, and the loop runs it.
+      if (auto c = store_.claim(db::this_worker(), o.study, o.stale_s, o.max_attempts)) store_.release(c->id, c->token);
+      const auto now = std::chrono::steady_clock::now();
+      if (progress_ && now - last_said > std::chrono::minutes(1)) {
+        progress_("waiting for " + std::to_string(running) + " test(s) that other runners hold");
+        last_said = now;
+      }
+      for (int k = 0; k < 50 && !stop_requested(); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      if (stop_requested()) throw stopped("signal");
     }
   }
 
@@ -230,7 +244,8 @@ class Runner {
     int e50_n = 0;
     for (const Test& t : tests) {
       const auto row = store_.biaxial_test(t.setup.key);
-      if (!row || row->spec != t.setup.spec) throw std::runtime_error(t.label + ": " + job_trouble(t.identity));
+      if (!row || row->spec != t.setup.spec)
+        throw std::runtime_error("seed " + std::to_string(t.job.bed.seed) + ", sigma3 " + num(t.sigma3) + " Pa: " + job_trouble(t.identity));
       std::map<std::string, double> v(row->numbers.begin(), row->numbers.end());
       ++p.tests;
       if (had_.count(t.setup.key)) ++p.reused;

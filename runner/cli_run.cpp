@@ -328,7 +328,13 @@ class Slot {
   // and everything it measured in one transaction.
   void run_wheel(const db::Claim& c, int threads) {
     const auto t0 = clock_type::now();
-    const WheelSetup setup = resolve(inputs_from_params(c.params));
+    const WheelInputs in = inputs_from_params(c.params);
+    const WheelSetup setup = resolve(in);
+    // A given bed is read from its file at each run: it must still hold the disks queued.
+    if (!in.bed.bed_csv.empty() && job_identity(c.params + "\n" + dem::scenes::bed_canonical(setup.bed)) != c.identity)
+      throw std::runtime_error("bed_csv " + in.bed.bed_csv +
+                               " does not hold the bed this job was queued with (the file changed since study add, or the "
+                               "engine's physics version did): put the file back, or add the study again");
     TbbExecutor ex(threads);
     std::unique_ptr<dem::scenes::WheelTest> test;
     double bed_seconds = 0;

@@ -50,10 +50,6 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
   if (!quiet)
     std::fprintf(stderr, "bed: %.3f m long (the test needs %.3f m: the wheel's outer diameter %.3f m on each side of %.3f m of travel), %.3f m deep\n",
                  bs.length, dem::scenes::required_bed_length(t), 2 * t.wheel.outer_radius(), t.travel, bs.depth);
-  if (bs.given && bs.length < dem::scenes::required_bed_length(t) * (1 - 1e-9))
-    throw std::invalid_argument("--bed-csv " + c.in.bed.bed_csv + ": the bed is " + dem::num(bs.length) + " m long; this test needs " +
-                                dem::num(dem::scenes::required_bed_length(t)) + " m (the wheel's outer diameter on each side of the travel): " +
-                                "shorten --travel, or give a longer bed");
   TbbExecutor ex(c.threads > 0 ? c.threads : default_threads());
   Progress progress(!quiet);
   bool from_cache = false;
@@ -223,7 +219,7 @@ void add_wheel_command(CLI::App& app) {
                   "ratio and restitution unchanged, the step sqrt(this) longer; valid while the flow stays\n"
                   "quasi-static (the inertial number is printed)")
       ->capture_default_str();
-  cmd->add_option("--skin", c->in.skin, "Verlet skin of the contact search, m (0 = 0.4 x the smallest disk radius)")
+  cmd->add_option("--skin", c->in.skin, "Verlet skin of the contact search, m (0 = chosen at each neighbour rebuild from the fastest element's speed, 0.05-0.4 x the smallest radius)")
       ->capture_default_str();
   cmd->add_option("--window", c->in.test.window, "average over this last fraction of the drive")->capture_default_str();
   cmd->add_option("--lower-speed", c->in.test.lower_speed,

@@ -144,7 +144,7 @@ dem::scenes::BedSpec bed_spec(const BedOptions& o, double gravity) {
   s.settle.max_steps = o.max_settle_steps;
   s.seed = o.seed;
   dem::scenes::validate(s);
-  if (!o.bed_csv.empty()) s = dem::scenes::given_bed_spec(read_bed_csv(o.bed_csv, "--bed-csv"), s);
+  if (!o.bed_csv.empty()) s = dem::scenes::given_bed_spec(read_bed_csv(o.bed_csv, "bed_csv / --bed-csv"), s);
   return s;
 }
 

@@ -99,6 +99,11 @@ std::vector<ParamDef> make_defs() {
                    [](W& w) -> std::vector<std::string>& { return w.bed.templates; }));
   d.push_back(text("terrain", "shape_model", {"clump", "disk"}, "clump (templates) or disk (one disk per grain)",
                    [](W& w) -> std::string& { return w.bed.shape_model; }));
+  d.push_back(neutral_at(text("terrain", "bed_csv", {},
+                              "settle the disks of this CSV (x,y,radius[,body] in m, another code's bed; a path relative to the "
+                              "study file) as the bed instead of building one: its bounding box sets the bin, its grains the GSD",
+                              [](W& w) -> std::string& { return w.bed.bed_csv; }),
+                         std::string()));
   d.push_back(number("terrain", "rolling_friction", "-", 0, false, 1, false, "rolling resistance of the grains (disk model)",
                      [](W& w) -> double& { return w.bed.rolling_friction; }));
   d.push_back(preset(number("terrain", "size_scale", "-", 0, true, 50, false, "multiplies every grain diameter",
@@ -203,7 +208,7 @@ std::vector<ParamDef> make_defs() {
                                 [](W& w) -> double& { return w.density_scale; }),
                          1.0));
   d.push_back(neutral_at(number("run", "skin", "m", 0, false, 0.05, false,
-                                "Verlet skin of the contact search; 0 = 0.4 x the smallest disk radius",
+                                "Verlet skin of the contact search; 0 = chosen at each neighbour rebuild from the fastest element's speed (0.05-0.4 x the smallest radius)",
                                 [](W& w) -> double& { return w.skin; }),
                          0.0));
   d.push_back(integer("run", "series_points", 2, 1e6, "length of the stored time series",
@@ -681,6 +686,9 @@ Study parse_study(const std::string& text, const std::string& source, std::size_
         label += (label.empty() ? "" : " ") + axes[a].keys[k]->key + "=" + show(v);
       }
     try {
+      // A given bed is named by its absolute path: the runners read it there.
+      if (!in.bed.bed_csv.empty() && std::filesystem::path(in.bed.bed_csv).is_relative())
+        in.bed.bed_csv = std::filesystem::absolute(std::filesystem::path(source).parent_path() / in.bed.bed_csv).lexically_normal().string();
       apply_fidelity(in);
       const WheelSetup setup = resolve(in);
       normalise(in);
@@ -689,7 +697,7 @@ Study parse_study(const std::string& text, const std::string& source, std::size_
       job.identity = job_identity(job.params + "\n" + dem::scenes::bed_canonical(setup.bed));
       job.label = label;
       // Elements ~ bed area / grain area, steps ~ (sinkage time + drive time) / dt.
-      const double s = in.size_scale, cells = setup.bed.length * in.depth / (s * s * 1e-6);
+      const double s = in.size_scale, cells = setup.bed.length * setup.bed.depth / (s * s * 1e-6);
       const double drive_time = in.travel / (in.rpm * 2 * M_PI / 60 * in.speed_scale * 0.5 * in.test.wheel.diameter);
       job.cost = cells * (0.3 + drive_time) * std::sqrt(in.stiffness_scale / in.density_scale) / (s * in.bed.dt_safety);
       if (identities.insert(job.identity).second) st.jobs.push_back(std::move(job));

@@ -70,6 +70,9 @@ WheelSetup resolve(WheelInputs in) {
                                 " m of travel); allowed: 0 (that length) or at least it");
   b.length = in.bed_length > 0 ? in.bed_length : needed;
   s.bed = bed_spec(b, in.bed_gravity);
+  if (s.bed.given && s.bed.length < needed * (1 - 1e-9))
+    throw std::invalid_argument("bed_csv / --bed-csv " + in.bed.bed_csv + ": the bed is " + num(s.bed.length) + " m long; this test needs " +
+                                num(needed) + " m (the wheel's outer diameter on each side of the travel): shorten travel, or give a longer bed");
   s.bed.headroom = 2 * t.wheel.outer_radius() + t.gap + 0.02;
   s.bed.charge.scale = in.charge_scale;
   s.bed.charge.field = in.field;

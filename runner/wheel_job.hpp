@@ -23,7 +23,7 @@ struct WheelInputs {
   double stiffness_scale = 0, speed_scale = 0, travel = 0, depth = 0, size_scale = 0;
   double bed_length = -1;           // < 0 = the preset's; 0 = what the test needs
   double density_scale = 1.0;       // inertia of grains and wheel x this, gravity / this (see WheelTestSpec)
-  double skin = 0;                  // Verlet skin, m; 0 = 0.4 x the smallest radius
+  double skin = 0;                  // Verlet skin, m; 0 = chosen at each rebuild (World::automatic_skin)
   std::string geometry = "exact";   // exact or clump
   double wheel_friction = -1;       // < 0 = the grain friction
   double charge_scale = 0, field = 9.9, subsolar_angle = 0, debye_length = 1.0, coulomb_cutoff = 0;

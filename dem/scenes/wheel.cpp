@@ -119,7 +119,7 @@ void validate(const WheelTestSpec& s) {
   need(pos(s.speed_scale), "speed_scale = " + num(s.speed_scale) + " must be > 0");
   need(std::isfinite(s.density_scale) && s.density_scale >= 1 && s.density_scale <= 1e4,
        "density_scale = " + num(s.density_scale) + " must be within 1-1e4 (1 = the real density)");
-  need(std::isfinite(s.skin) && s.skin >= 0, "skin = " + num(s.skin) + " m must be >= 0 (0 = 0.4 x the smallest radius)");
+  need(std::isfinite(s.skin) && s.skin >= 0, "skin = " + num(s.skin) + " m must be >= 0 (0 = chosen at each neighbour rebuild)");
   need(pos(s.travel), "travel = " + num(s.travel) + " m must be > 0");
   need(s.window > 0 && s.window <= 1, "window = " + num(s.window) + " must be within (0, 1]");
   need(pos(s.lower_speed), "lower_speed = " + num(s.lower_speed) + " m/s must be > 0");

@@ -61,7 +61,7 @@ struct WheelTestSpec {
   // and the sinkage phase's times grow by sqrt(s). Valid while the flow stays quasi-static:
   // WheelResult::inertial_number says how far from it.
   double density_scale = 1.0;
-  double skin = 0.0;              // Verlet skin of the test, m (0 = the bed's: 0.4 x the smallest radius)
+  double skin = 0.0;              // Verlet skin of the test, m (0 = chosen at each rebuild: World::automatic_skin)
   int series_points = 400;        // downsampled time series length
   std::vector<double> snapshots{0.0, 0.5, 1.0};  // fractions of the drive phase
 };

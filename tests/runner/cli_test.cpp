@@ -92,6 +92,50 @@ TEST(Cli, BedImportSettlesAGivenBedAndTheWheelChecksItsLength) {
   EXPECT_NE(run("bed import", true).code, 0);
 }
 
+// A study's bed_csv: the disks of a file (here a hexagonal pile) settle as the bed of every
+// job, named by the file's path relative to the study; a file that changes after the study was
+// queued fails its jobs instead of running them on other disks.
+TEST(Cli, AStudyRunsOnAGivenBedAndRefusesAFileChangedSinceItWasQueued) {
+  const std::filesystem::path dir = testing::TempDir() + "/cli_given_study";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string csv = (dir / "pile.csv").string(), db = (dir / "given.db").string(), file = (dir / "given.toml").string();
+  const auto write_pile = [&](double shift) {
+    FILE* f = std::fopen(csv.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs("x,y,radius\n", f);
+    const double pitch = 2.02e-3;
+    for (int row = 0; row < 10; ++row)
+      for (int col = 0; col < 95; ++col)
+        std::fprintf(f, "%.9g,%.9g,%.9g\n", pitch * (col + 0.5 * (row % 2)) + (row == 9 && col == 0 ? shift : 0.0),
+                     pitch * 0.8660254 * row, (0.95 + 0.05 * ((row * 95 + col) % 3) / 2.0) * 1e-3);
+    std::fclose(f);
+  };
+  write_pile(0);
+  FILE* f = std::fopen(file.c_str(), "w");
+  ASSERT_NE(f, nullptr);
+  std::fputs("[study]\nname = \"given\"\nfidelity = \"draft\"\n[terrain]\nbed_csv = \"pile.csv\"\nstiffness_scale = 0.1\n"
+             "[wheel]\ndiameter = 0.06\nwidth = 0.05\nlugs = 6\nlug_height = 0.008\nmass = 1.0\nspeed_scale = 3.0\n"
+             "[run]\nslip = 0.3\ntravel = 0.01\nseries_points = 20\n",
+             f);
+  std::fclose(f);
+  Result r = run("study add " + file + " --db " + db, true);
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run("query --db " + db + " \"SELECT json_extract(params, '$.bed_csv') FROM jobs\"");
+  EXPECT_NE(r.out.find(std::filesystem::path(csv).lexically_normal().string()), std::string::npos) << r.out;  // the absolute path
+  write_pile(1e-4);
+  r = run("run --db " + db + " --threads 2 --max-attempts 1", true);
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("does not hold the bed this job was queued with"), std::string::npos) << r.out;
+  write_pile(0);
+  ASSERT_EQ(run("job retry all --db " + db).code, 0);
+  r = run("run --db " + db + " --threads 2", true);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("regolith run: 1 done"), std::string::npos) << r.out;
+  r = run("query --db " + db + " \"SELECT elements, dp_over_w FROM results\"");
+  EXPECT_NE(r.out.find("\n950 "), std::string::npos) << r.out;  // the pile's disks
+}
+
 TEST(Json, EscapesAndNumbers) {
   runner::Json j;
   j.begin_object().field("a\"b", 1.5).field("n", 3).key("list").begin_array().value("x\n").value(true).end_array().end_object();
