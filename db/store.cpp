@@ -194,7 +194,7 @@ const std::vector<Table>& tables() {
        "",
        ""},
       {"beds",
-       "settled beds by key, shared by every job whose bed spec is the same",
+       "settled beds by key, shared by every job whose bed spec is the same, and wheels sunk at rest in them (spec 'wheel at rest on bed ...'), shared by every slip of a setting",
        {{"key", "TEXT PRIMARY KEY", "hash of everything that shapes the bed"},
         {"spec", "TEXT NOT NULL", "canonical bed spec"},
         {"elements", "INTEGER", "disks"},

@@ -60,6 +60,7 @@ struct Shared {
   std::mutex m;
   std::vector<SlotView> slots;
   int threads_in_use = 0, claimed = 0, done = 0, failed = 0, stopped = 0;
+  int from_rest = 0;  // jobs that drove from a stored wheel at rest
   double store_seconds = 0, job_seconds = 0;
   std::vector<std::string> messages;  // failures, to print above the live lines
   // Set when the store cannot take writes (full, read-only, locked past the busy timeout):
@@ -93,6 +94,18 @@ std::vector<std::uint8_t> interleave(std::initializer_list<const std::vector<T>*
       at += sizeof(T);
     }
   return out;
+}
+
+// A wheel job's parameters without what only its drive reads (slip, window, series,
+// snapshots): the same for every slip of a setting, and so for its wheel at rest.
+std::string at_rest_params(WheelInputs in) {
+  const WheelInputs defaults;
+  in.test.slip = defaults.test.slip;
+  in.braking = false;
+  in.test.window = defaults.test.window;
+  in.test.series_points = defaults.test.series_points;
+  in.test.snapshots = defaults.test.snapshots;
+  return canonical_params(in);
 }
 
 std::string engine_version() { return "regolith 0.1.0, physics " + std::to_string(dem::kPhysicsVersion); }
@@ -356,16 +369,46 @@ class Slot {
         if (test) store_.note_resume(c.id);
       }
     }
+    // Every slip of a setting lowers and sinks the same wheel into the same bed: the first
+    // job to find it at rest keeps that state with the beds, and the others drive from there.
+    const std::string rest_params = at_rest_params(in);
+    const std::string rest_key = job_identity(rest_params + "\n" + dem::scenes::bed_canonical(setup.bed) + "\nwheel at rest");
+    if (!test) {
+      std::optional<std::vector<std::uint8_t>> rest;
+      {
+        Timer t(store_seconds_);
+        rest = store_.bed(rest_key);
+      }
+      if (rest) {
+        try {
+          test = std::make_unique<dem::scenes::WheelTest>(setup.test, setup.bed, *rest, &ex);
+          test->drive_from_rest();
+          std::lock_guard lock(sh_.m);
+          ++sh_.from_rest;
+        } catch (const std::exception& e) {
+          note("job " + std::to_string(c.id) + ": the stored wheel at rest " + rest_key + " is unusable (" + e.what() +
+               "); sinking the wheel again");
+          test.reset();
+        }
+      }
+    }
     if (!test) {
       const auto bed = bed_for(setup.bed, ex, bed_seconds);
       show("place", 0, 0);
       test = std::make_unique<dem::scenes::WheelTest>(setup.test, *bed, setup.bed, &ex);
+      test->hold_at_rest();
     }
     auto last_checkpoint = clock_type::now(), last_progress = clock_type::now();
     const double elements = static_cast<double>(test->world().element_count());
     std::int64_t steps = 0;
     const auto run_start = clock_type::now();
     while (!test->advance(200)) {
+      if (test->at_rest()) {
+        Timer t(store_seconds_);
+        store_.put_bed(rest_key, "wheel at rest on bed " + bed_key + ": " + rest_params, test->save(), test->world().element_count(),
+                       std::chrono::duration<double>(clock_type::now() - t0).count());
+        test->drive_from_rest();
+      }
       steps += 200;
       const auto now = clock_type::now();
       const double rate = elements * static_cast<double>(steps) / std::chrono::duration<double>(now - run_start).count();
@@ -697,8 +740,10 @@ RunSummary run_jobs(const RunOptions& o) {
   for (std::thread& t : threads) t.join();
   draw(true);
   const double overhead = sh.job_seconds > 0 ? 100 * sh.store_seconds / sh.job_seconds : 0;
-  std::fprintf(stderr, "regolith run: %d done, %d failed attempts, %d stopped and queued again; store time %.2f s of %.1f s job time (%.2f %%)\n",
-               sh.done, sh.failed, sh.stopped, sh.store_seconds, sh.job_seconds, overhead);
+  std::fprintf(stderr,
+               "regolith run: %d done, %d failed attempts, %d stopped and queued again; %d drove from a wheel already at rest; "
+               "store time %.2f s of %.1f s job time (%.2f %%)\n",
+               sh.done, sh.failed, sh.stopped, sh.from_rest, sh.store_seconds, sh.job_seconds, overhead);
   const RunSummary summary{sh.done, sh.failed, sh.stopped, sh.halt.load(), g_stop != 0};
   if (sh.halt) {
     std::fprintf(stderr,

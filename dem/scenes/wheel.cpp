@@ -320,6 +320,15 @@ double WheelTest::progress() const {
   return 0;
 }
 
+void WheelTest::drive_from_rest() {
+  // At rest: the sinkage phase's last block met the criteria (its mean kept in block_fy_).
+  const bool rest = phase_ == WheelPhase::sink && block_n_ == 0 &&
+                    std::fabs(block_fy_ - load_per_m_) <= spec_.force_tolerance * load_per_m_;
+  if (!rest) throw std::logic_error("wheel test: drive_from_rest on a test that is not at rest (phase " + std::string(to_string(phase_)) + ")");
+  hold_at_rest_ = at_rest_ = false;
+  start_drive();
+}
+
 void WheelTest::start_drive() {
   const WheelSample s = sample();
   result_.static_sinkage = s.sinkage;
@@ -410,6 +419,7 @@ void WheelTest::finish() {
 
 bool WheelTest::advance(std::int64_t max_steps) {
   const auto b = static_cast<std::size_t>(wheel_);
+  if (at_rest_) return false;  // held there until drive_from_rest()
   for (std::int64_t n = 0; n < max_steps && phase_ != WheelPhase::done; ++n) {
     if (phase_ == WheelPhase::drive && next_snapshot_ < spec_.snapshots.size() &&
         step_in_phase_ >= static_cast<std::int64_t>(spec_.snapshots[next_snapshot_] * static_cast<double>(drive_steps_))) {
@@ -456,6 +466,10 @@ bool WheelTest::advance(std::int64_t max_steps) {
           block_n_ = 0;
           if (std::fabs(mean_fy - load_per_m_) <= spec_.force_tolerance * load_per_m_ && mean_vy < spec_.speed_tolerance) {
             block_fy_ = mean_fy;  // kept for the report
+            if (hold_at_rest_) {
+              at_rest_ = true;
+              return false;
+            }
             start_drive();
           } else if (static_cast<double>(result_.sink_steps) * result_.dt > spec_.max_sink_time) {
             throw std::runtime_error("wheel test: no static sinkage after " + num(spec_.max_sink_time) +

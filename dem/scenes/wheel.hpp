@@ -150,6 +150,17 @@ class WheelTest {
   // Runs at most max_steps steps; returns true when the test is complete. Throws
   // std::runtime_error with the engine's reason when the world stops.
   bool advance(std::int64_t max_steps);
+
+  // Every slip of one setting lowers and sinks the same wheel into the same bed: nothing
+  // before the drive depends on the slip, the drive's length, its window, series or
+  // snapshots. hold_at_rest() makes advance() stop where the sinkage phase finds the wheel
+  // at rest under its load, before the drive starts; at_rest() is then true, and save() holds
+  // that state. drive_from_rest() starts the drive from it: on this test, or on one restored
+  // from such a state with another slip's spec, which goes on to the same bits as a test of
+  // that slip that never stopped. Throws std::logic_error when the test is not at rest.
+  void hold_at_rest() { hold_at_rest_ = true; }
+  bool at_rest() const { return at_rest_; }
+  void drive_from_rest();
   WheelPhase phase() const { return phase_; }
   // Progress through the whole test, 0-1 (the sinkage phase counted by its time limit).
   double progress() const;
@@ -186,6 +197,7 @@ class WheelTest {
   std::size_t next_snapshot_ = 0;
   std::int64_t series_every_ = 1;
   double e0_work_ = 0, e0_dissipated_ = 0, e0_residual_ = 0;  // the world's energy books after the drive's first step
+  bool hold_at_rest_ = false, at_rest_ = false;  // not saved: the caller knows a state it kept at rest
   WheelResult result_;
 };
 

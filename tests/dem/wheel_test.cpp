@@ -111,6 +111,42 @@ TEST(Wheel, CheckpointResumesToTheSameBits) {
   EXPECT_THROW(WheelTest(t, small_bed(9.81), bytes, &one), std::runtime_error);
 }
 
+// One wheel sunk at rest serves every slip: held there, saved, restored with another slip's
+// spec (and another series length) and driven, it gives that slip's uninterrupted run bit for bit.
+TEST(Wheel, AWheelAtRestStartsAnySlipsDriveToTheSameBits) {
+  WheelTestSpec a = small_test(0.1), b = small_test(0.6);
+  a.travel = b.travel = 0.02;
+  b.series_points = 37;
+  const WheelResult whole = run(b, 9.81);
+  runner::TbbExecutor two(2);
+  WheelTest held(a, bed_at(9.81), small_bed(9.81), &two);
+  held.hold_at_rest();
+  EXPECT_THROW(held.drive_from_rest(), std::logic_error);  // lowering: not at rest yet
+  while (!held.at_rest()) ASSERT_FALSE(held.advance(1000));
+  EXPECT_EQ(held.phase(), WheelPhase::sink);
+  const std::vector<std::uint8_t> rest = held.save();
+  EXPECT_FALSE(held.advance(1000));  // still held
+  WheelTest test(b, small_bed(9.81), rest, &two);
+  test.drive_from_rest();
+  while (!test.advance(1000)) {
+  }
+  const WheelResult& r = test.result();
+  EXPECT_EQ(r.lower_steps, whole.lower_steps);
+  EXPECT_EQ(r.sink_steps, whole.sink_steps);
+  EXPECT_EQ(r.drive_steps, whole.drive_steps);
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.static_sinkage), std::bit_cast<std::uint64_t>(whole.static_sinkage));
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drawbar_pull.mean), std::bit_cast<std::uint64_t>(whole.drawbar_pull.mean));
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.slip), std::bit_cast<std::uint64_t>(whole.slip));
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drive_energy_balance), std::bit_cast<std::uint64_t>(whole.drive_energy_balance));
+  ASSERT_EQ(r.series.size(), whole.series.size());
+  EXPECT_EQ(std::memcmp(r.series.data(), whole.series.data(), r.series.size() * sizeof(WheelSample)), 0);
+  // The held test itself drives on as slip 0.1 would have.
+  held.drive_from_rest();
+  while (!held.advance(1000)) {
+  }
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(held.result().drawbar_pull.mean), std::bit_cast<std::uint64_t>(run(a, 9.81).drawbar_pull.mean));
+}
+
 TEST(Wheel, DrawbarPullGrowsWithSlip) {
   WheelTestSpec lo = small_test(0.1), hi = small_test(0.6);
   lo.speed_scale = hi.speed_scale = 4;  // lugs hitting soft grains at 10x speed overlap them too far

@@ -84,6 +84,12 @@ TEST(Store, QueueRunStopKillResumeToTheSameBits) {
   r = run("run --threads 2 --db " + ref, true);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(number(query(ref, "SELECT count(*) FROM results")), 6);
+  // The two settings' first jobs keep their wheels at rest; most of the others drive from
+  // there (which ones depends on the slots' timing; the results below do not).
+  const auto rest = r.out.find(" drove from a wheel already at rest");
+  ASSERT_NE(rest, std::string::npos) << r.out;
+  EXPECT_GE(std::stoi(r.out.substr(r.out.rfind(' ', rest - 1) + 1)), 2) << r.out;
+  EXPECT_EQ(number(query(ref, "SELECT count(*) FROM beds WHERE spec LIKE 'wheel at rest on bed %'")), 2);
   EXPECT_EQ(number(query(ref, "SELECT count(*) FROM series")), 6 * 50);
   r = run("study add " + kTiny + " --db " + ref);
   EXPECT_NE(r.out.find("0 new, 6 reused"), std::string::npos) << r.out;
