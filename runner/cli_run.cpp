@@ -1,8 +1,9 @@
 // `regolith run`: works through the store's pending jobs on all cores. Each job slot claims
 // a job atomically (so any number of runner processes share one store), builds or loads its
 // bed, runs the wheel test (or a calibration's biaxial test) in its own oneTBB arena,
-// checkpoints it at intervals, and writes everything it measured in one transaction. SIGINT/SIGTERM checkpoint the running jobs and
-// put them back in the queue; a job resumed from a checkpoint ends with the same bits.
+// checkpoints it at intervals, and writes everything it measured in one transaction.
+// SIGINT/SIGTERM checkpoint the running jobs and put them back in the queue; a job resumed
+// from a checkpoint ends with the same bits.
 #include <unistd.h>
 
 #include <atomic>
