@@ -477,7 +477,9 @@ WheelInputs inputs_from_params(const std::string& canonical) {
     if (key == "kind")
       throw std::invalid_argument("the job is a " + v.text + " test, not a wheel test (its study is a calibration's: regolith calibrate reads it)");
   std::set<std::string> seen;
-  for (const auto& [key, v] : members) {
+  for (const auto& member : members) {
+    const std::string& key = member.first;  // named, not bound: a lambda below captures them
+    const FlatValue& v = member.second;
     const ParamDef* d = find_param(key);
     if (!d) throw std::invalid_argument("job parameters are damaged: unknown key '" + key + "'");
     seen.insert(key);

@@ -160,21 +160,14 @@ BiaxialResult frictionless(ShapeModel shape) {
 
 // Frictionless round disks can only slide past each other: what strength the assembly has
 // comes from its fabric, about 5-6 deg in the literature for 2D disk packings (measured here:
-// 4.5 deg, 240 disks).
+// 4.5 deg, 240 disks). Frictionless clumps interlock: FrictionAngleGrowsWithTheGrainFriction
+// checks theirs (in this mould they reach 10.1 deg, regolith biaxial --friction 0).
 TEST(Biaxial, FrictionlessDisksHaveANearZeroFrictionAngle) {
   const BiaxialResult r = frictionless(ShapeModel::disk);
   EXPECT_EQ(r.grains, r.elements);
   EXPECT_GT(r.grains, 200);
   EXPECT_GT(r.friction_angle, 1.0);
   EXPECT_LT(r.friction_angle, 7.0);
-}
-
-// The same sample of clumps: without friction too, their lobes interlock (measured: 10.1 deg),
-// above the disks' bound.
-TEST(Biaxial, FrictionlessClumpsInterlockAboveTheDisks) {
-  const BiaxialResult r = frictionless(ShapeModel::clump);
-  EXPECT_GT(r.elements, 3 * r.grains);
-  EXPECT_GT(r.friction_angle, 8.0);
 }
 
 }  // namespace

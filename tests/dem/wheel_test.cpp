@@ -140,11 +140,8 @@ TEST(Wheel, AWheelAtRestStartsAnySlipsDriveToTheSameBits) {
   EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drive_energy_balance), std::bit_cast<std::uint64_t>(whole.drive_energy_balance));
   ASSERT_EQ(r.series.size(), whole.series.size());
   EXPECT_EQ(std::memcmp(r.series.data(), whole.series.data(), r.series.size() * sizeof(WheelSample)), 0);
-  // The held test itself drives on as slip 0.1 would have.
-  held.drive_from_rest();
-  while (!held.advance(1000)) {
-  }
-  EXPECT_EQ(std::bit_cast<std::uint64_t>(held.result().drawbar_pull.mean), std::bit_cast<std::uint64_t>(run(a, 9.81).drawbar_pull.mean));
+  // (The held test driving on itself is what regolith run does for a setting's first job:
+  // Store.QueueRunStopKillResumeToTheSameBits compares stores that reused differently.)
 }
 
 TEST(Wheel, DrawbarPullGrowsWithSlip) {
