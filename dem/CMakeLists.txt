@@ -4,6 +4,7 @@ add_library(regolith_dem STATIC
   electrostatics.cpp
   mass_properties.cpp
   world.cpp
+  body_passes.cpp
   contact_detection.cpp
   contact_forces.cpp
   checkpoint.cpp

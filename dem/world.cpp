@@ -751,58 +751,23 @@ Status World::run(std::int64_t steps) {
   return status_;
 }
 
-// Raw views of the body arrays for the integrator loops (see contact_forces.cpp on aliasing).
-struct BodyArrays {
-  double* __restrict x;
-  double* __restrict y;
-  double* __restrict a;
-  double* __restrict vx;
-  double* __restrict vy;
-  double* __restrict w;
-  const double* __restrict fx;
-  const double* __restrict fy;
-  const double* __restrict tq;
-  const double* __restrict m;
-  const double* __restrict inertia;
-  const double* __restrict inv_m;
-  const double* __restrict inv_i;
-  const double* __restrict ex;
-  const double* __restrict ey;
-  const std::uint8_t* __restrict fix;
-};
+BodyArrays World::body_arrays() {
+  return {bx_.data(),  by_.data(),  ba_.data(), bvx_.data(), bvy_.data(), bw_.data(),
+          bfx_.data(), bfy_.data(), btq_.data(), bm_.data(), bi_.data(), binv_m_.data(),
+          binv_i_.data(), bex_.empty() ? nullptr : bex_.data(), bey_.empty() ? nullptr : bey_.data(), bfix_.data(),
+          bsub_.empty() ? nullptr : bsub_.data()};
+}
 
 void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
   const std::size_t nb = bx_.size();
-  const double h = 0.5 * dt_, dt = dt_, gx = def_.gx, gy = def_.gy;
   partial_.resize(std::max(partial_.size(), chunk_count(nb)));
-  const BodyArrays B{bx_.data(), by_.data(), ba_.data(), bvx_.data(), bvy_.data(), bw_.data(), bfx_.data(),
-                     bfy_.data(), btq_.data(), bm_.data(), bi_.data(), binv_m_.data(), binv_i_.data(),
-                     bex_.empty() ? nullptr : bex_.data(), bey_.empty() ? nullptr : bey_.data(), bfix_.data()};
-  const std::uint8_t* __restrict sub = bsub_.empty() ? nullptr : bsub_.data();
+  const BodyArrays B = body_arrays();
+  const StepConsts k{0.5 * dt_, dt_, def_.gx, def_.gy};
   for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) {
-    double work = 0;
-    bool finite = true;
-    for (std::size_t b = b0; b < b1; ++b) {
-      if (sub && sub[b]) {  // moved by step_bonded()
-        finite &= std::isfinite(B.x[b] + B.y[b] + B.a[b] + B.vx[b] + B.vy[b] + B.w[b]);
-        continue;
-      }
-      const std::uint8_t f = B.fix[b];
-      const double gm = (f & kNoGravity) ? 0.0 : B.m[b];
-      const double fx = B.fx[b] + gm * gx + (B.ex ? B.ex[b] : 0.0);
-      const double fy = B.fy[b] + gm * gy + (B.ey ? B.ey[b] : 0.0);
-      // A prescribed axis takes in the work of the contact forces on it (gravity and body
-      // forces on that axis act on nothing that moves freely).
-      if (f & kFixVx) work -= h * B.fx[b] * B.vx[b]; else B.vx[b] += h * fx * B.inv_m[b];
-      if (f & kFixVy) work -= h * B.fy[b] * B.vy[b]; else B.vy[b] += h * fy * B.inv_m[b];
-      if (f & kFixOmega) work -= h * B.tq[b] * B.w[b]; else B.w[b] += h * B.tq[b] * B.inv_i[b];
-      B.x[b] += dt * B.vx[b];
-      B.y[b] += dt * B.vy[b];
-      B.a[b] += dt * B.w[b];
-      finite &= std::isfinite(B.x[b] + B.y[b] + B.a[b] + B.vx[b] + B.vy[b] + B.w[b]);
-    }
-    partial_[chunk].work = work;
-    partial_[chunk].finite = finite;
+    HalfKickSums s;
+    first_half_kick_drift(B, k, b0, b1, s);
+    partial_[chunk].work = s.work;
+    partial_[chunk].finite = s.finite;
     place_elements(chunk, b0, b1);  // while the bodies are in cache
   });
   for (std::size_t c = 0; c < chunk_count(nb); ++c) {
@@ -875,45 +840,14 @@ double World::update_positions(bool& in_domain, int& bad_element, bool bodies_pl
 }
 
 void World::kick_second_half(std::size_t chunk, std::size_t b0, std::size_t b1) {
-  const double h = 0.5 * dt_, gx = def_.gx, gy = def_.gy;
-  const BodyArrays B{bx_.data(), by_.data(), ba_.data(), bvx_.data(), bvy_.data(), bw_.data(), bfx_.data(),
-                     bfy_.data(), btq_.data(), bm_.data(), bi_.data(), binv_m_.data(), binv_i_.data(),
-                     bex_.empty() ? nullptr : bex_.data(), bey_.empty() ? nullptr : bey_.data(), bfix_.data()};
-  double work = 0, ke_t = 0, ke_r = 0, pe = 0;
-  bool finite = true;
-  for (std::size_t b = b0; b < b1; ++b) {
-    const std::uint8_t f = B.fix[b];
-    const double gm = (f & kNoGravity) ? 0.0 : B.m[b];
-    const double bodyx = gm * gx + (B.ex ? B.ex[b] : 0.0), bodyy = gm * gy + (B.ey ? B.ey[b] : 0.0);  // constant forces
-    const double fx = B.fx[b] + bodyx, fy = B.fy[b] + bodyy;
-    if (f & kFixVx) {
-      work -= h * B.fx[b] * B.vx[b];
-    } else {
-      B.vx[b] += h * fx * B.inv_m[b];
-      ke_t += 0.5 * B.m[b] * B.vx[b] * B.vx[b];
-      pe -= bodyx * B.x[b];
-    }
-    if (f & kFixVy) {
-      work -= h * B.fy[b] * B.vy[b];
-    } else {
-      B.vy[b] += h * fy * B.inv_m[b];
-      ke_t += 0.5 * B.m[b] * B.vy[b] * B.vy[b];
-      pe -= bodyy * B.y[b];
-    }
-    if (f & kFixOmega) {
-      work -= h * B.tq[b] * B.w[b];
-    } else {
-      B.w[b] += h * B.tq[b] * B.inv_i[b];
-      ke_r += 0.5 * B.inertia[b] * B.w[b] * B.w[b];
-    }
-    finite &= std::isfinite(B.fx[b] + B.fy[b] + B.tq[b] + B.vx[b] + B.vy[b] + B.w[b]);
-  }
+  HalfKickSums s;
+  second_half_kick(body_arrays(), {0.5 * dt_, dt_, def_.gx, def_.gy}, b0, b1, s);
   Partial& p = partial_[chunk];
-  p.work = work;
-  p.ke_t = ke_t;
-  p.ke_r = ke_r;
-  p.pe = pe;
-  p.finite = finite;
+  p.work = s.work;
+  p.ke_t = s.ke_t;
+  p.ke_r = s.ke_r;
+  p.pe = s.pe;
+  p.finite = s.finite;
 }
 
 void World::reduce_second_half(double& fixed_work, bool& finite_ok) {

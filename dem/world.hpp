@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "dem/body_passes.hpp"
 #include "dem/contact_law.hpp"
 #include "dem/executor.hpp"
 #include "dem/mass_properties.hpp"
@@ -276,6 +277,7 @@ class World {
   void compute_dt();
   double critical_step() const;
   double chosen_step(double crit) const;
+  BodyArrays body_arrays();
   void integrate_first_half(double& fixed_work, bool& finite);
   void place_elements(std::size_t chunk, std::size_t b0, std::size_t b1);
   void write_body_fields();  // the body fields of every disk record, from the bodies

@@ -1,0 +1,216 @@
+// The half-kicks of velocity Verlet, vectorised (body_passes.hpp). Each body's update picks
+// its result per axis (prescribed or free) instead of branching, which is what lets the loop
+// vectorise; the order-dependent sums then run over a small buffer in body order, adding a 0
+// where the scalar step added nothing (no sum here can be -0.0, so the bits are the same).
+#include "dem/body_passes.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "dem/world.hpp"
+
+namespace dem {
+namespace {
+
+// A finite value times 0 is 0 and anything else NaN. The loops below write each body's sum
+// of values to a buffer and or this test over it afterwards: a reduction under `omp simd`
+// does not vectorise here (GCC sizes its per-lane copies for the target of the function the
+// loop is written in, before it is inlined into the AVX-512 one), and without `omp simd`
+// the selects are not vectorised either (a floating-point operation under a condition might
+// trap).
+inline unsigned not_finite(double v) { return v * 0.0 != 0.0; }
+
+constexpr std::size_t kBlock = 256;  // bodies per buffer fill
+
+inline unsigned any_not_finite(const double* v, std::size_t n) {
+  unsigned bad = 0;
+  for (std::size_t q = 0; q < n; ++q) bad |= not_finite(v[q]);
+  return bad;
+}
+
+// Work of the contact forces on prescribed axes, in body order (few bodies have any).
+template <bool kFirst>
+inline double fixed_work(const BodyArrays& B, double h, std::size_t b0, std::size_t b1) {
+  unsigned any = 0;  // a vectorised scan first: most chunks hold no prescribed body
+  for (std::size_t b = b0; b < b1; ++b) any |= B.fix[b] & kFixAll;
+  double work = 0;
+  if (any == 0) return work;
+  for (std::size_t b = b0; b < b1; ++b) {
+    const std::uint8_t f = B.fix[b];
+    if ((f & kFixAll) == 0 || (kFirst && B.sub && B.sub[b])) continue;
+    if (f & kFixVx) work -= h * B.fx[b] * B.vx[b];
+    if (f & kFixVy) work -= h * B.fy[b] * B.vy[b];
+    if (f & kFixOmega) work -= h * B.tq[b] * B.w[b];
+  }
+  return work;
+}
+
+template <bool kForce, bool kSub>
+[[gnu::always_inline]] inline void first_half_body(const BodyArrays& B, const StepConsts& k, std::size_t b0,
+                                                   std::size_t b1, HalfKickSums& s) {
+  const double h = k.h, dt = k.dt, gx = k.gx, gy = k.gy;
+  double* __restrict x = B.x;
+  double* __restrict y = B.y;
+  double* __restrict a = B.a;
+  double* __restrict vx = B.vx;
+  double* __restrict vy = B.vy;
+  double* __restrict w = B.w;
+  const double* __restrict fx = B.fx;
+  const double* __restrict fy = B.fy;
+  const double* __restrict tq = B.tq;
+  const double* __restrict m = B.m;
+  const double* __restrict inv_m = B.inv_m;
+  const double* __restrict inv_i = B.inv_i;
+  const double* __restrict ex = B.ex;
+  const double* __restrict ey = B.ey;
+  const std::uint8_t* __restrict fix = B.fix;
+  const std::uint8_t* __restrict sub = B.sub;
+  unsigned bad = 0;
+  alignas(64) double sum[kBlock];
+  for (std::size_t c0 = b0; c0 < b1; c0 += kBlock) {
+    const std::size_t n = std::min(kBlock, b1 - c0);
+#pragma omp simd
+    for (std::size_t q = 0; q < n; ++q) {
+      const std::size_t b = c0 + q;
+      const unsigned f = fix[b];
+      const double mb = m[b];  // read on every lane: a load under a condition does not vectorise
+      const double gm = (f & kNoGravity) ? 0.0 : mb;
+      const double Fx = fx[b] + gm * gx + (kForce ? ex[b] : 0.0);
+      const double Fy = fy[b] + gm * gy + (kForce ? ey[b] : 0.0);
+      const double vx0 = vx[b], vy0 = vy[b], w0 = w[b], x0 = x[b], y0 = y[b], a0 = a[b];
+      const double im = inv_m[b], ii = inv_i[b], t = tq[b];
+      const double vx1 = (f & kFixVx) ? vx0 : vx0 + h * Fx * im;
+      const double vy1 = (f & kFixVy) ? vy0 : vy0 + h * Fy * im;
+      const double w1 = (f & kFixOmega) ? w0 : w0 + h * t * ii;
+      const bool moved = !kSub || sub[b] == 0;
+      const double vx2 = moved ? vx1 : vx0, vy2 = moved ? vy1 : vy0, w2 = moved ? w1 : w0;
+      const double x2 = moved ? x0 + dt * vx1 : x0, y2 = moved ? y0 + dt * vy1 : y0, a2 = moved ? a0 + dt * w1 : a0;
+      vx[b] = vx2, vy[b] = vy2, w[b] = w2, x[b] = x2, y[b] = y2, a[b] = a2;
+      sum[q] = x2 + y2 + a2 + vx2 + vy2 + w2;
+    }
+    bad |= any_not_finite(sum, n);
+  }
+  s.work = fixed_work<true>(B, h, b0, b1);
+  s.finite = bad == 0;
+}
+
+template <bool kForce>
+[[gnu::always_inline]] inline void second_half_body(const BodyArrays& B, const StepConsts& k, std::size_t b0,
+                                                    std::size_t b1, HalfKickSums& s) {
+  const double h = k.h, gx = k.gx, gy = k.gy;
+  const double* __restrict x = B.x;
+  const double* __restrict y = B.y;
+  double* __restrict vx = B.vx;
+  double* __restrict vy = B.vy;
+  double* __restrict w = B.w;
+  const double* __restrict fx = B.fx;
+  const double* __restrict fy = B.fy;
+  const double* __restrict tq = B.tq;
+  const double* __restrict m = B.m;
+  const double* __restrict inertia = B.inertia;
+  const double* __restrict inv_m = B.inv_m;
+  const double* __restrict inv_i = B.inv_i;
+  const double* __restrict ex = B.ex;
+  const double* __restrict ey = B.ey;
+  const std::uint8_t* __restrict fix = B.fix;
+  // The work reads the velocities before the kick (prescribed axes keep theirs anyway).
+  s.work = fixed_work<false>(B, h, b0, b1);
+  double ke_t = 0, ke_r = 0, pe = 0;
+  unsigned bad = 0;
+  // Per-body energy terms of a block, then summed in body order.
+  alignas(64) double kx[kBlock], ky[kBlock], kr[kBlock], px[kBlock], py[kBlock], sum[kBlock];
+  for (std::size_t c0 = b0; c0 < b1; c0 += kBlock) {
+    const std::size_t n = std::min(kBlock, b1 - c0);
+#pragma omp simd
+    for (std::size_t q = 0; q < n; ++q) {
+      const std::size_t b = c0 + q;
+      const unsigned f = fix[b];
+      const double mb = m[b], ib = inertia[b], im = inv_m[b], ii = inv_i[b];
+      const double X = x[b], Y = y[b], vx0 = vx[b], vy0 = vy[b], w0 = w[b], cx = fx[b], cy = fy[b], t = tq[b];
+      const double gm = (f & kNoGravity) ? 0.0 : mb;
+      const double bodyx = gm * gx + (kForce ? ex[b] : 0.0), bodyy = gm * gy + (kForce ? ey[b] : 0.0);
+      const double Fx = cx + bodyx, Fy = cy + bodyy;
+      const bool fxd = f & kFixVx, fyd = f & kFixVy, fwd = f & kFixOmega;
+      const double vx1 = fxd ? vx0 : vx0 + h * Fx * im;
+      const double vy1 = fyd ? vy0 : vy0 + h * Fy * im;
+      const double w1 = fwd ? w0 : w0 + h * t * ii;
+      vx[b] = vx1, vy[b] = vy1, w[b] = w1;
+      kx[q] = fxd ? 0.0 : 0.5 * mb * vx1 * vx1;
+      ky[q] = fyd ? 0.0 : 0.5 * mb * vy1 * vy1;
+      kr[q] = fwd ? 0.0 : 0.5 * ib * w1 * w1;
+      px[q] = fxd ? 0.0 : bodyx * X;
+      py[q] = fyd ? 0.0 : bodyy * Y;
+      sum[q] = cx + cy + t + vx1 + vy1 + w1;
+    }
+    bad |= any_not_finite(sum, n);
+    for (std::size_t q = 0; q < n; ++q) {
+      ke_t += kx[q];
+      pe -= px[q];
+      ke_t += ky[q];
+      pe -= py[q];
+      ke_r += kr[q];
+    }
+  }
+  s.ke_t = ke_t, s.ke_r = ke_r, s.pe = pe;
+  s.finite = bad == 0;
+}
+
+[[gnu::always_inline]] inline void first_half_any(const BodyArrays& B, const StepConsts& k, std::size_t b0,
+                                                  std::size_t b1, HalfKickSums& s) {
+  if (B.ex && B.sub) return first_half_body<true, true>(B, k, b0, b1, s);
+  if (B.ex) return first_half_body<true, false>(B, k, b0, b1, s);
+  if (B.sub) return first_half_body<false, true>(B, k, b0, b1, s);
+  first_half_body<false, false>(B, k, b0, b1, s);
+}
+
+[[gnu::always_inline]] inline void second_half_any(const BodyArrays& B, const StepConsts& k, std::size_t b0,
+                                                   std::size_t b1, HalfKickSums& s) {
+  if (B.ex) return second_half_body<true>(B, k, b0, b1, s);
+  second_half_body<false>(B, k, b0, b1, s);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define REGOLITH_BODY_CLONES 1
+[[gnu::target("arch=x86-64-v4")]] void first_v4(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1,
+                                                HalfKickSums& s) {
+  first_half_any(B, k, b0, b1, s);
+}
+[[gnu::target("arch=x86-64-v3")]] void first_v3(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1,
+                                                HalfKickSums& s) {
+  first_half_any(B, k, b0, b1, s);
+}
+[[gnu::target("arch=x86-64-v4")]] void second_v4(const BodyArrays& B, const StepConsts& k, std::size_t b0,
+                                                 std::size_t b1, HalfKickSums& s) {
+  second_half_any(B, k, b0, b1, s);
+}
+[[gnu::target("arch=x86-64-v3")]] void second_v3(const BodyArrays& B, const StepConsts& k, std::size_t b0,
+                                                 std::size_t b1, HalfKickSums& s) {
+  second_half_any(B, k, b0, b1, s);
+}
+#endif
+
+}  // namespace
+
+void first_half_kick_drift(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s) {
+#ifdef REGOLITH_BODY_CLONES
+  switch (kernel_isa()) {
+    case KernelIsa::avx512: return first_v4(B, k, b0, b1, s);
+    case KernelIsa::avx2: return first_v3(B, k, b0, b1, s);
+    default: break;
+  }
+#endif
+  first_half_any(B, k, b0, b1, s);
+}
+
+void second_half_kick(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s) {
+#ifdef REGOLITH_BODY_CLONES
+  switch (kernel_isa()) {
+    case KernelIsa::avx512: return second_v4(B, k, b0, b1, s);
+    case KernelIsa::avx2: return second_v3(B, k, b0, b1, s);
+    default: break;
+  }
+#endif
+  second_half_any(B, k, b0, b1, s);
+}
+
+}  // namespace dem

@@ -1,0 +1,49 @@
+// The two half-kicks of velocity Verlet over a chunk of bodies, written without branches so
+// that the compiler vectorises them, and compiled for the instruction set the force pass
+// uses (set_kernel_isa). Every operation is the one the scalar step did, on the same values
+// in the same order, so every instruction set gives the same bits; the sums that need an
+// order (kinetic and potential energy, the work on prescribed axes) are taken in body order.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace dem {
+
+// Raw views of the body arrays (see contact_forces.cpp on aliasing).
+struct BodyArrays {
+  double* __restrict x;
+  double* __restrict y;
+  double* __restrict a;
+  double* __restrict vx;
+  double* __restrict vy;
+  double* __restrict w;
+  const double* __restrict fx;  // contact force and torque
+  const double* __restrict fy;
+  const double* __restrict tq;
+  const double* __restrict m;
+  const double* __restrict inertia;
+  const double* __restrict inv_m;
+  const double* __restrict inv_i;
+  const double* __restrict ex;  // constant body force; nullptr when none
+  const double* __restrict ey;
+  const std::uint8_t* __restrict fix;
+  const std::uint8_t* __restrict sub;  // moved by the bond substeps, skipped here; nullptr when none
+};
+
+struct StepConsts {
+  double h, dt, gx, gy;  // half step, step (s), gravity (m/s^2)
+};
+
+struct HalfKickSums {
+  double work = 0;  // of the contact forces on prescribed axes, J/m
+  double ke_t = 0, ke_r = 0, pe = 0;  // second half only
+  bool finite = true;
+};
+
+// First half-kick and drift of bodies [b0, b1) (the bond-substepped ones stay as they are).
+void first_half_kick_drift(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s);
+// Second half-kick of bodies [b0, b1), with their kinetic and potential energy.
+void second_half_kick(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s);
+
+}  // namespace dem
