@@ -4,6 +4,7 @@
 #include <atomic>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #include <immintrin.h>
 #endif
@@ -541,6 +542,34 @@ void World::compute_forces(bool update_history) {
   forces_valid_ = true;
 }
 
+namespace {
+
+// One body's force and torque: the sum of its contacts' in contact order. Side b takes -f
+// without a branch on the side (the same bits as subtracting f), by flipping the sign bits
+// of the pair (fx, fy) at once. (A multiplication by +-1 was compiled into a branch, and the
+// branch mispredicts where a body's refs change side: 20 % of the step on a 100,000-disk
+// bed; flipping each component through an integer register cost a fifth of the gather.)
+using Pair = double __attribute__((vector_size(16)));
+using PairBits = std::uint64_t __attribute__((vector_size(16)));
+struct GatherSum {
+  Pair f{0.0, 0.0};
+  double tq = 0;
+  [[gnu::always_inline]] void add(const ContactOut* __restrict out, std::uint32_t ref) {
+    static constexpr PairBits kFlip[2] = {{0, 0}, {std::uint64_t{1} << 63, std::uint64_t{1} << 63}};
+    const ContactOut& o = out[ref >> 1];
+    const std::uint32_t side = ref & 1u;
+    Pair p;
+    std::memcpy(&p, &o.fx, sizeof p);
+    f += reinterpret_cast<Pair>(reinterpret_cast<PairBits>(p) ^ kFlip[side]);
+    tq += o.t[side];
+  }
+  [[gnu::always_inline]] void store(double* fx, double* fy, double* t, std::uint32_t b) const {
+    fx[b] = f[0], fy[b] = f[1], t[b] = tq;
+  }
+};
+
+}  // namespace
+
 void World::gather(bool kick) {
   // F = sum of +-f and T = sum of the side's torque, each body over its contacts in contact
   // order. With kick, the second half-kick of velocity Verlet follows in the same pass,
@@ -555,22 +584,9 @@ void World::gather(bool kick) {
   partial_.resize(std::max(partial_.size(), chunk_count(nb)));
   for_chunks(exec(), nb, [=, this](std::size_t chunk, std::size_t b0, std::size_t b1) {
     for (std::size_t b = b0; b < b1; ++b) {
-      double fx = 0, fy = 0, tq = 0;
-      for (std::uint32_t r = rbegin[b]; r < rbegin[b + 1]; ++r) {
-        // Without a branch on the side: side b takes -f (the same bits as subtracting f),
-        // by flipping the sign bit. (A multiplication by +-1 was compiled into a branch, and
-        // the branch mispredicts where a body's refs change side: 20 % of the step on a
-        // 100,000-disk bed.)
-        const ContactOut& o = out[refs[r] >> 1];
-        const std::uint32_t side = refs[r] & 1u;
-        const std::uint64_t flip = std::uint64_t{side} << 63;
-        fx += std::bit_cast<double>(std::bit_cast<std::uint64_t>(o.fx) ^ flip);
-        fy += std::bit_cast<double>(std::bit_cast<std::uint64_t>(o.fy) ^ flip);
-        tq += o.t[side];
-      }
-      ofx[b] = fx;
-      ofy[b] = fy;
-      otq[b] = tq;
+      GatherSum s;
+      for (std::uint32_t r = rbegin[b]; r < rbegin[b + 1]; ++r) s.add(out, refs[r]);
+      s.store(ofx, ofy, otq, static_cast<std::uint32_t>(b));
     }
     if (kick) kick_second_half(chunk, b0, b1);
   });

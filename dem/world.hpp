@@ -43,6 +43,14 @@ struct alignas(64) DiskRecord {
 };
 static_assert(sizeof(DiskRecord) == 8 * sizeof(double), "the AVX-512 pass loads a record as 8 doubles");
 
+// Output of the force pass, one record per contact so the gather touches one cache line:
+// force on side a (N/m) and the torque on each side's body about its centre (N m/m).
+struct ContactOut {
+  double fx, fy;
+  double t[2];  // side a, side b
+};
+static_assert(sizeof(ContactOut) == 4 * sizeof(double), "the vectorised pass writes ContactOut as 4 doubles");
+
 // One field of the disks' records, read like an array.
 class DiskField {
  public:
@@ -340,13 +348,6 @@ class World {
   std::vector<double> ct_sqrt_meff_;  // sqrt(kg/m)
   std::vector<double> ct_spring_;     // tangential spring history, N/m
   std::vector<double> ct_roll_;       // rolling spring history, N m/m (only when rolling is on)
-  // Output of the force pass, one record per contact so the gather touches one cache line:
-  // force on side a (N/m) and the torque on each side's body about its centre (N m/m).
-  struct ContactOut {
-    double fx, fy;
-    double t[2];  // side a, side b
-  };
-  static_assert(sizeof(ContactOut) == 4 * sizeof(double), "the vectorised pass writes ContactOut as 4 doubles");
   std::vector<ContactOut> ct_out_;
   std::size_t n_dd_ = 0;
   // Body gather lists: for body b, refs (contact << 1 | side) in [bref_begin_[b], bref_begin_[b+1]).
