@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "dem/transpose8.hpp"
 #include "dem/world.hpp"
 
 namespace dem {
@@ -169,8 +170,31 @@ template <bool kForce>
   second_half_body<false>(B, k, b0, b1, s);
 }
 
+inline void place_centred_scalar(const BodyArrays& B, DiskRecord* __restrict disk, std::size_t b0, std::size_t b1,
+                                 std::size_t e0) {
+  for (std::size_t b = b0, e = e0; b < b1; ++b, ++e) {
+    DiskRecord& d = disk[e];
+    d.x = B.x[b], d.y = B.y[b], d.bx = B.x[b], d.by = B.y[b], d.vx = B.vx[b], d.vy = B.vy[b], d.w = B.w[b];
+  }
+}
+
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define REGOLITH_BODY_CLONES 1
+// Eight bodies' fields, field-major, turned into their disks' eight records; the radius
+// column is masked out of the stores.
+[[gnu::target("arch=x86-64-v4")]] void place_v4(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1,
+                                                std::size_t e0) {
+  std::size_t b = b0, e = e0;
+  for (; b + 8 <= b1; b += 8, e += 8) {
+    const __m512d x = _mm512_loadu_pd(B.x + b), y = _mm512_loadu_pd(B.y + b);
+    const __m512d cols[8] = {x, y, _mm512_setzero_pd(), x, y, _mm512_loadu_pd(B.vx + b), _mm512_loadu_pd(B.vy + b),
+                             _mm512_loadu_pd(B.w + b)};
+    __m512d rows[8];
+    transpose8(cols, rows);
+    for (int k = 0; k < 8; ++k) _mm512_mask_store_pd(&disk[e + k].x, 0xFB, rows[k]);
+  }
+  place_centred_scalar(B, disk, b, b1, e);
+}
 [[gnu::target("arch=x86-64-v4")]] void first_v4(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1,
                                                 HalfKickSums& s) {
   first_half_any(B, k, b0, b1, s);
@@ -200,6 +224,13 @@ void first_half_kick_drift(const BodyArrays& B, const StepConsts& k, std::size_t
   }
 #endif
   first_half_any(B, k, b0, b1, s);
+}
+
+void place_centred(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, std::size_t e0) {
+#ifdef REGOLITH_BODY_CLONES
+  if (kernel_isa() == KernelIsa::avx512) return place_v4(B, disk, b0, b1, e0);
+#endif
+  place_centred_scalar(B, disk, b0, b1, e0);
 }
 
 void second_half_kick(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s) {

@@ -10,6 +10,8 @@
 
 namespace dem {
 
+struct DiskRecord;
+
 // Raw views of the body arrays (see contact_forces.cpp on aliasing).
 struct BodyArrays {
   double* __restrict x;
@@ -45,5 +47,8 @@ struct HalfKickSums {
 void first_half_kick_drift(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s);
 // Second half-kick of bodies [b0, b1), with their kinetic and potential energy.
 void second_half_kick(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s);
+// Bodies [b0, b1) that each hold one disk at their centre, disks e0, e0 + 1, ...: each disk's
+// record takes its body's position and velocity (its radius stays).
+void place_centred(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, std::size_t e0);
 
 }  // namespace dem

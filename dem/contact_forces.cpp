@@ -5,12 +5,10 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#include <immintrin.h>
-#endif
 
 #include "dem/contact_law.hpp"
 #include "dem/geometry.hpp"
+#include "dem/transpose8.hpp"
 #include "dem/world.hpp"
 
 namespace dem {
@@ -260,38 +258,15 @@ struct DdSums {
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define REGOLITH_KERNEL_CLONES 1
-// GCC 12's unpack intrinsics start from _mm512_undefined_pd(), which -Wmaybe-uninitialized
-// takes for a read of an uninitialised value.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 // The records of eight disks, rows of a matrix, written as its columns: field k of the
-// eight into f[k][q, q + 8). Loads and shuffles only, so every bit is kept.
-[[gnu::target("arch=x86-64-v4"), gnu::always_inline]] inline void transpose8(const DiskRecord* rec, const std::uint32_t* idx,
-                                                                            double (*f)[kLaneRun], std::size_t q) {
-  const __m512d r0 = _mm512_load_pd(&rec[idx[0]].x), r1 = _mm512_load_pd(&rec[idx[1]].x);
-  const __m512d r2 = _mm512_load_pd(&rec[idx[2]].x), r3 = _mm512_load_pd(&rec[idx[3]].x);
-  const __m512d r4 = _mm512_load_pd(&rec[idx[4]].x), r5 = _mm512_load_pd(&rec[idx[5]].x);
-  const __m512d r6 = _mm512_load_pd(&rec[idx[6]].x), r7 = _mm512_load_pd(&rec[idx[7]].x);
-  // Pairs of rows interleaved: t0 holds fields 0, 2, 4, 6 of rows 0 and 1, t1 fields 1, 3, 5, 7.
-  const __m512d t0 = _mm512_unpacklo_pd(r0, r1), t1 = _mm512_unpackhi_pd(r0, r1);
-  const __m512d t2 = _mm512_unpacklo_pd(r2, r3), t3 = _mm512_unpackhi_pd(r2, r3);
-  const __m512d t4 = _mm512_unpacklo_pd(r4, r5), t5 = _mm512_unpackhi_pd(r4, r5);
-  const __m512d t6 = _mm512_unpacklo_pd(r6, r7), t7 = _mm512_unpackhi_pd(r6, r7);
-  // Four rows: u0 holds field 0 of rows 0-3, then field 4 of rows 0-3.
-  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13), hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
-  const __m512d u0 = _mm512_permutex2var_pd(t0, lo, t2), u1 = _mm512_permutex2var_pd(t0, hi, t2);
-  const __m512d u2 = _mm512_permutex2var_pd(t1, lo, t3), u3 = _mm512_permutex2var_pd(t1, hi, t3);
-  const __m512d u4 = _mm512_permutex2var_pd(t4, lo, t6), u5 = _mm512_permutex2var_pd(t4, hi, t6);
-  const __m512d u6 = _mm512_permutex2var_pd(t5, lo, t7), u7 = _mm512_permutex2var_pd(t5, hi, t7);
-  const __m512i L = _mm512_setr_epi64(0, 1, 2, 3, 8, 9, 10, 11), H = _mm512_setr_epi64(4, 5, 6, 7, 12, 13, 14, 15);
-  _mm512_store_pd(f[0] + q, _mm512_permutex2var_pd(u0, L, u4));
-  _mm512_store_pd(f[4] + q, _mm512_permutex2var_pd(u0, H, u4));
-  _mm512_store_pd(f[2] + q, _mm512_permutex2var_pd(u1, L, u5));
-  _mm512_store_pd(f[6] + q, _mm512_permutex2var_pd(u1, H, u5));
-  _mm512_store_pd(f[1] + q, _mm512_permutex2var_pd(u2, L, u6));
-  _mm512_store_pd(f[5] + q, _mm512_permutex2var_pd(u2, H, u6));
-  _mm512_store_pd(f[3] + q, _mm512_permutex2var_pd(u3, L, u7));
-  _mm512_store_pd(f[7] + q, _mm512_permutex2var_pd(u3, H, u7));
+// eight into f[k][q, q + 8).
+[[gnu::target("arch=x86-64-v4"), gnu::always_inline]] inline void records_to_lanes(const DiskRecord* rec,
+                                                                                  const std::uint32_t* idx,
+                                                                                  double (*f)[kLaneRun], std::size_t q) {
+  __m512d rows[8], cols[8];
+  for (int k = 0; k < 8; ++k) rows[k] = _mm512_load_pd(&rec[idx[k]].x);
+  transpose8(rows, cols);
+  for (int k = 0; k < 8; ++k) _mm512_store_pd(f[k] + q, cols[k]);
 }
 
 // AVX-512: each run of contacts first has its two disks' records turned field-major (two
@@ -309,14 +284,13 @@ struct DdSums {
         const std::size_t c = b + std::min(q + k, n - 1);
         ia[k] = g.ca[c], ib[k] = g.cb[c];
       }
-      transpose8(g.rec, ia, lanes.f, q);
-      transpose8(g.rec, ib, lanes.f + 8, q);
+      records_to_lanes(g.rec, ia, lanes.f, q);
+      records_to_lanes(g.rec, ib, lanes.f + 8, q);
     }
     dd_forces(g, b, n, et, &lanes);
     dd_sum(et, n, s);
   }
 }
-#pragma GCC diagnostic pop
 [[gnu::target("arch=x86-64-v3")]] void dd_chunk_v3(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) {
   dd_chunk_body(g, c0, c1, s);
 }

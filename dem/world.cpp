@@ -7,6 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "dem/geometry.hpp"
+
 namespace dem {
 namespace {
 
@@ -163,6 +165,7 @@ int World::add_body(const BodyDef& def) {
   // valid; the new body only needs a rebuild and a fresh force evaluation.
   need_rebuild_ = true;
   prepared_ = false;
+  centred_chunk_.clear();  // until prepare() looks at the new body
   forces_valid_ = false;  // the new body's contacts need forces before the first kick
   if (balance_started_) energy_offset_ += mechanical_energy_now() - before;
   return id;
@@ -497,7 +500,7 @@ std::size_t World::memory_bytes() const {
   std::size_t n = 0;
   const auto add = [&n](const auto&... v) { ((n += v.capacity() * sizeof(typename std::decay_t<decltype(v)>::value_type)), ...); };
   add(bx_, by_, ba_, bvx_, bvy_, bw_, bfx_, bfy_, btq_, bm_, bi_, binv_m_, binv_i_, bex_, bey_, bfix_, belem_, bcap_, servos_);
-  add(disk_, ex_lx_, ex_ly_, ex_xref_, ex_yref_, ex_body_, ex_mat_);
+  add(disk_, ex_lx_, ex_ly_, ex_xref_, ex_yref_, ex_body_, ex_mat_, centred_chunk_);
   add(cp_lax_, cp_lay_, cp_lbx_, cp_lby_, cp_ax_, cp_ay_, cp_bx_, cp_by_, cp_refx_, cp_refy_, cp_r_, cp_body_, cp_mat_);
   add(ct_a_, ct_b_, ct_pair_, ct_sqrt_meff_, ct_spring_, ct_roll_, ct_out_, bref_begin_, bref_);
   add(old_a_, old_b_, count_, old_spring_, old_roll_, cell_start_, cell_items_, partial_, pair_consts_);
@@ -641,6 +644,7 @@ void World::prepare() {
   compute_dt();
   if (def_.skin > 0) skin_ = def_.skin;  // else rebuild() chooses it (automatic_skin)
   shrink_storage();
+  index_centred_chunks();
   rolling_on_ = false;
   for (const PairParams& p : materials_.pairs()) rolling_on_ |= p.rolling != RollingModel::none && p.rolling_friction > 0;
   const bool first = !balance_started_;
@@ -666,6 +670,20 @@ void World::prepare() {
     for (double v : bm_) m += v;
     energy_floor_ = 1e-9 * (m * std::hypot(def_.gx, def_.gy) * (def_.ymax - def_.ymin) + 1e-300) +
                     1e-6 * std::fabs(e - energy_.elastic);
+  }
+}
+
+void World::index_centred_chunks() {
+  const std::size_t nb = bx_.size();
+  centred_chunk_.assign(chunk_count(nb), 0);
+  for (std::size_t c = 0; c < centred_chunk_.size(); ++c) {
+    const std::size_t b0 = c * kChunk, b1 = std::min(nb, b0 + kChunk);
+    bool all = belem_[b1] - belem_[b0] == b1 - b0;
+    for (std::size_t b = b0; b < b1 && all; ++b) {
+      const std::uint32_t e = belem_[b];
+      all = belem_[b + 1] == e + 1 && ex_lx_[e] == 0.0 && ex_ly_[e] == 0.0;
+    }
+    centred_chunk_[c] = all;
   }
 }
 
@@ -777,7 +795,6 @@ void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
 }
 
 void World::place_elements(std::size_t chunk, std::size_t b0, std::size_t b1) {
-  double max_disp2 = 0;
   int bad = -1;
   const double xmin = def_.xmin, xmax = def_.xmax, ymin = def_.ymin, ymax = def_.ymax;
   DiskRecord* __restrict disk = disk_.data();
@@ -785,24 +802,60 @@ void World::place_elements(std::size_t chunk, std::size_t b0, std::size_t b1) {
   const double* __restrict ly = ex_ly_.data();
   const double* __restrict xr = ex_xref_.data();
   const double* __restrict yr = ex_yref_.data();
-  for (std::size_t b = b0; b < b1; ++b) {
-    const std::uint32_t e0 = belem_[b], e1 = belem_[b + 1];
-    const double x = bx_[b], y = by_[b], vx = bvx_[b], vy = bvy_[b], w = bw_[b];
+  // Local pointers: through the members, every store to a record would reload them.
+  const std::uint32_t* __restrict belem = belem_.data();
+  const double* __restrict px = bx_.data();
+  const double* __restrict py = by_.data();
+  const double* __restrict pa = ba_.data();
+  const double* __restrict pvx = bvx_.data();
+  const double* __restrict pvy = bvy_.data();
+  const double* __restrict pw = bw_.data();
+  const bool centred = chunk < centred_chunk_.size() && centred_chunk_[chunk];
+  if (centred) place_centred(body_arrays(), disk, b0, b1, belem[b0]);
+  for (std::size_t b = b0; b < b1 && !centred; ++b) {
+    const std::uint32_t e0 = belem[b], e1 = belem[b + 1];
+    const double x = px[b], y = py[b], vx = pvx[b], vy = pvy[b], w = pw[b];
     if (e1 == e0 + 1 && lx[e0] == 0.0 && ly[e0] == 0.0) {
       disk[e0] = {x, y, disk[e0].r, x, y, vx, vy, w};
     } else if (e1 > e0) {
-      const double c = std::cos(ba_[b]), s = std::sin(ba_[b]);
+      const double c = std::cos(pa[b]), s = std::sin(pa[b]);
       for (std::uint32_t e = e0; e < e1; ++e)
         disk[e] = {x + c * lx[e] - s * ly[e], y + s * lx[e] + c * ly[e], disk[e].r, x, y, vx, vy, w};
     }
-    for (std::uint32_t e = e0; e < e1; ++e) {
-      const double ex = disk[e].x, ey = disk[e].y, dx = ex - xr[e], dy = ey - yr[e];
-      max_disp2 = std::max(max_disp2, dx * dx + dy * dy);
-      const bool inside = ex >= xmin && ex <= xmax && ey >= ymin && ey <= ymax;
-      if (!inside && bad < 0) bad = static_cast<int>(e);
-    }
   }
-  partial_[chunk].max_disp2 = max_disp2;
+  // Displacements since the last rebuild and the domain check, over the chunk's elements,
+  // in two interleaved halves: one running maximum waited on its own last result (30 % of
+  // this function). A maximum is the same in any order.
+  // A centred chunk's disks are where its bodies are, in the same order: their positions are
+  // read from the bodies' arrays, which are contiguous, instead of from the records.
+  const std::uint32_t e_first = belem[b0], e_last = belem[b1];
+  const double* __restrict ex = centred ? px + b0 - e_first : nullptr;
+  const double* __restrict ey = centred ? py + b0 - e_first : nullptr;
+  const auto at = [&](std::uint32_t e) {
+    return centred ? Point{ex[e], ey[e]} : Point{disk[e].x, disk[e].y};
+  };
+  const auto disp2 = [&](std::uint32_t e) {
+    const Point p = at(e);
+    const double dx = p.x - xr[e], dy = p.y - yr[e];
+    return dx * dx + dy * dy;
+  };
+  const auto outside = [&](std::uint32_t e) {
+    const Point p = at(e);
+    return !(p.x >= xmin && p.x <= xmax && p.y >= ymin && p.y <= ymax);
+  };
+  double m0 = 0, m1 = 0;
+  bool any_out = false;
+  std::uint32_t e = e_first;
+  for (; e + 1 < e_last; e += 2) {
+    m0 = std::max(m0, disp2(e));
+    m1 = std::max(m1, disp2(e + 1));
+    any_out |= outside(e) | outside(e + 1);
+  }
+  if (e < e_last) m0 = std::max(m0, disp2(e)), any_out |= outside(e);
+  if (any_out)
+    for (e = e_first; e < e_last && bad < 0; ++e)
+      if (outside(e)) bad = static_cast<int>(e);
+  partial_[chunk].max_disp2 = std::max(m0, m1);
   partial_[chunk].bad = bad;
 }
 

@@ -300,6 +300,7 @@ class World {
   Status trip(StopReason r, std::string msg);
   void grid_dims(double h);
   void shrink_storage();
+  void index_centred_chunks();
   void refresh_effective_masses();
   void index_bonds();
   bool bonded(std::uint32_t a, std::uint32_t b) const {
@@ -332,6 +333,9 @@ class World {
   std::vector<double> ex_xref_, ex_yref_;   // centre at the last rebuild, m
   std::vector<std::uint32_t> ex_body_;
   std::vector<std::uint16_t> ex_mat_;
+  // Per chunk of bodies (derived in prepare()): every body holds exactly one disk, at its
+  // centre, and the chunk's disks follow its bodies' order. Most of a bed of disks is.
+  std::vector<std::uint8_t> centred_chunk_;
 
   // Capsules (checked against the grid cells they span).
   std::vector<double> cp_lax_, cp_lay_, cp_lbx_, cp_lby_;  // body frame, m
