@@ -230,6 +230,8 @@ void World::rebuild() {
     cp_refx_[2 * k + 1] = cp_bx_[k];
     cp_refy_[2 * k + 1] = cp_by_[k];
   }
+  // The grid and the counts are scratch of this rebuild alone.
+  for (auto* v : {&cell_start_, &cell_items_, &count_}) std::vector<std::uint32_t>().swap(*v);
   need_rebuild_ = false;
   growth_ = 0;
   ++counters_.rebuilds;

@@ -356,10 +356,11 @@ class World {
   std::size_t n_dd_ = 0;
   // Body gather lists: for body b, refs (contact << 1 | side) in [bref_begin_[b], bref_begin_[b+1]).
   std::vector<std::uint32_t> bref_begin_, bref_;
-  // Rebuild scratch. The old list (old_*) lives only through the history merge, then is
-  // released: it would hold 16 bytes per contact between rebuilds, a sixth of the world. The
-  // next rebuild allocates the new list once (a rebuild is hundreds of steps apart on a bed
-  // at rest); the steps between allocate nothing.
+  // Rebuild scratch. The old list (old_*) lives only through the history merge, the cell
+  // grid and the counts only through the rebuild; then they are released: the old list would
+  // hold 16 bytes per contact between rebuilds, a sixth of the world, and the grid 4 bytes per
+  // element and per cell. The next rebuild allocates them again (a rebuild is hundreds of steps
+  // apart on a bed at rest); the steps between allocate nothing.
   std::vector<std::uint32_t> old_a_, old_b_, count_;
   std::vector<double> old_spring_, old_roll_;
   std::vector<std::uint32_t> cell_start_, cell_items_;
