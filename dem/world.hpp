@@ -23,11 +23,12 @@ inline constexpr int kPhysicsVersion = 2;
 enum class StopReason : std::uint8_t { none, non_finite, left_domain, overlap, energy_growth };
 const char* to_string(StopReason r);
 
-// The disk-disk force pass: scalar, or vectorised for AVX2 or AVX-512. Every one gives the
-// same bits (the vector pass is written so that its width cannot change a result, and sums
-// in contact order as the scalar one does); automatic takes AVX-512 where the CPU has it and
-// the scalar pass elsewhere (faster than AVX2's vectors, measured on an AMD EPYC). For tests
-// and benchmarks; process-wide.
+// The instruction set of the disk-disk force pass and of the body passes (half-kicks and
+// placement, body_passes.hpp): scalar, or vectorised for AVX2 or AVX-512. Every one gives the
+// same bits (the vector passes are written so that their width cannot change a result, and
+// sum in contact or body order as the scalar ones do); automatic takes AVX-512 where the CPU
+// has it and the scalar passes elsewhere (faster than AVX2's vectors, measured on an AMD
+// EPYC). For tests and benchmarks; process-wide.
 enum class KernelIsa : std::uint8_t { automatic, scalar, avx2, avx512 };
 void set_kernel_isa(KernelIsa isa);
 KernelIsa kernel_isa();  // the one in use
