@@ -228,6 +228,7 @@ World World::load(std::span<const std::uint8_t> bytes) {
   for (std::size_t k = 0; ok && k < w.excl_a_.size(); ++k) ok = w.excl_a_[k] < nb && w.excl_b_[k] < nb;
   if (!ok) ByteReader::fail("inconsistent array sizes or indices");
   w.index_bonds();
+  w.index_centred_chunks();
   w.write_body_fields();
   if (r.at != bytes.size()) ByteReader::fail(std::to_string(bytes.size() - r.at) + " trailing bytes");
   return w;

@@ -102,6 +102,73 @@ TEST(World, EveryInstructionSetGivesTheSameBits) {
   }
 }
 
+// The half-kicks and the placement follow the force pass's instruction set: every kind of
+// body must step to the same bits on each. A box of falling disks (a chunk of them centred,
+// placed eight records at a time under AVX-512) with clumps, bodies under a constant force,
+// a body whose x velocity is prescribed, one that may not turn, and a bonded chain (moved
+// by the substeps, skipped by the first half-kick).
+World every_kind_of_body() {
+  WorldDef def;
+  def.xmin = -0.05, def.xmax = 0.05, def.ymin = -0.01, def.ymax = 0.2;
+  World w(def, grain_and_wall());
+  Random rng(7);
+  const double r = 1e-3;
+  for (int k = 0; k < 2200; ++k) {  // more than one chunk of centred disks
+    BodyDef d;
+    d.disks.push_back({-0.045 + 2.1 * r * (k % 40), 0.0012 + 2.1 * r * (k / 40), r * (0.7 + 0.3 * rng.uniform()), 0});
+    d.vx = 0.2 * (rng.uniform() - 0.5), d.vy = -0.2;  // thrown at the floor and at each other
+    if (k % 97 == 0) d.fx = 1e-3, d.fy = -2e-3;  // a constant body force
+    w.add_body(d);
+  }
+  for (int k = 0; k < 30; ++k) {  // clumps on top
+    BodyDef c;
+    const double x = -0.04 + 0.0027 * k, y = 0.13;
+    c.disks = {{x, y, r, 0}, {x + r, y, 0.6 * r, 0}};
+    c.omega = 5.0 * (k % 3 - 1);
+    if (k % 5 == 0) c.fix = kFixOmega;  // may not turn
+    w.add_body(c);
+  }
+  BodyDef plunger;
+  plunger.disks.push_back({0.0, 0.16, 3 * r, 0});
+  plunger.vx = 0.02;
+  plunger.fix = kFixVx;  // x velocity prescribed, y free
+  w.add_body(plunger);
+  int prev = -1;
+  for (int k = 0; k < 4; ++k) {
+    BodyDef link;
+    link.disks.push_back({-0.01 + 2.5 * r * k, 0.18, r, 0});
+    const int id = w.add_body(link);
+    if (prev >= 0) w.add_bond(prev, id, 5e6, 0.5);
+    prev = id;
+  }
+  w.add_wall(def.xmin + 0.001, 0.0, def.xmax - 0.001, 0.0, 1);
+  w.add_wall(def.xmin + 0.001, 0.0, def.xmin + 0.001, 0.19, 1);
+  w.add_wall(def.xmax - 0.001, 0.0, def.xmax - 0.001, 0.19, 1);
+  return w;
+}
+
+TEST(World, EveryKindOfBodyStepsToTheSameBitsOnEveryInstructionSet) {
+  const std::vector<std::uint8_t> start = every_kind_of_body().save();
+  std::uint64_t reference = 0;
+  int compared = 0;
+  for (const KernelIsa isa : {KernelIsa::scalar, KernelIsa::avx2, KernelIsa::avx512}) {
+    if (!kernel_isa_supported(isa)) continue;
+    set_kernel_isa(isa);
+    World w = World::load(start);
+    ASSERT_TRUE(w.run(16000).ok()) << w.status().message;
+    ASSERT_GT(w.counters().touching, 30);      // landing on the floor and on each other
+    ASSERT_GT(w.counters().rebuilds, 100);     // the neighbour list kept up
+    // The bond substeps ran (the chain has fallen) and the plunger kept its speed.
+    EXPECT_LT(w.body_y()[2231], 0.18);
+    EXPECT_EQ(w.body_vx()[2230], 0.02);
+    if (isa == KernelIsa::scalar) reference = w.state_hash();
+    EXPECT_EQ(w.state_hash(), reference) << "instruction set " << static_cast<int>(isa);
+    ++compared;
+  }
+  set_kernel_isa(KernelIsa::automatic);
+  EXPECT_GE(compared, 1);
+}
+
 TEST(World, ResumeFromCheckpointGivesTheSameBits) {
   World straight = World::load(dense_bed());
   ASSERT_TRUE(straight.run(3000).ok());
