@@ -29,7 +29,9 @@ inline unsigned any_not_finite(const double* v, std::size_t n) {
   return bad;
 }
 
-// Work of the contact forces on prescribed axes, in body order (few bodies have any).
+// Work of the contact forces on prescribed axes, in body order (few bodies have any). A
+// prescribed axis takes in the work of the contact forces on it; gravity and body forces on
+// that axis act on nothing that moves freely.
 template <bool kFirst>
 inline double fixed_work(const BodyArrays& B, double h, std::size_t b0, std::size_t b1) {
   unsigned any = 0;  // a vectorised scan first: most chunks hold no prescribed body

@@ -2,7 +2,6 @@
 // every body gathers its contacts in a fixed order (bit-identical for any thread count).
 #include <algorithm>
 #include <atomic>
-#include <bit>
 #include <cmath>
 #include <cstring>
 
