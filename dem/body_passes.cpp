@@ -10,6 +10,12 @@
 #include "dem/transpose8.hpp"
 #include "dem/world.hpp"
 
+// Clang (the fuzz build, at -O1 under the sanitizers) may decline an `omp simd` loop and says
+// so as a warning; the loops are only faster vectorised, never different.
+#if defined(__clang__)
+#pragma clang diagnostic ignored "-Wpass-failed"
+#endif
+
 namespace dem {
 namespace {
 

@@ -849,7 +849,8 @@ void World::place_elements(std::size_t chunk, std::size_t b0, std::size_t b1) {
   for (; e + 1 < e_last; e += 2) {
     m0 = std::max(m0, disp2(e));
     m1 = std::max(m1, disp2(e + 1));
-    any_out |= outside(e) | outside(e + 1);
+    any_out |= outside(e);
+    any_out |= outside(e + 1);
   }
   if (e < e_last) m0 = std::max(m0, disp2(e)), any_out |= outside(e);
   if (any_out)
