@@ -14,7 +14,9 @@ namespace dem {
 namespace {
 
 constexpr char kMagic[8] = {'R', 'G', 'L', 'T', 'H', 'C', 'K', 'P'};
-constexpr std::uint32_t kFormat = 2;  // 2: bonds
+// 2: bonds. 3: no gather lists (bodies add their contacts as they come), and the contacts'
+// forces only where they were kept (World::keep_contact_forces). Format 2 is still read.
+constexpr std::uint32_t kFormat = 3;
 
 void put_material(ByteWriter& w, const MaterialDef& m) {
   w.str(m.name);
@@ -87,9 +89,9 @@ PairParams get_pair(ByteReader& r) {
 #define REGOLITH_WORLD_STATE(X)                                                                             \
   X(ex_lx_) X(ex_ly_) X(ex_xref_) X(ex_yref_) X(ex_body_) X(ex_mat_) X(cp_lax_) X(cp_lay_) X(cp_lbx_)         \
   X(cp_lby_) X(cp_ax_) X(cp_ay_) X(cp_bx_) X(cp_by_) X(cp_refx_) X(cp_refy_) X(cp_r_) X(cp_body_) X(cp_mat_)   \
-  X(ct_a_) X(ct_b_) X(ct_pair_) X(ct_sqrt_meff_) X(ct_spring_) X(ct_roll_) X(ct_out_)                            \
-  X(bref_begin_) X(bref_) X(bond_a_) X(bond_b_) X(bond_k_) X(bond_zeta_) X(bond_c_) X(bond_rest_) X(bond_fx_)   \
-  X(bond_fy_) X(excl_a_) X(excl_b_)
+  X(ct_a_) X(ct_b_) X(ct_pair_) X(ct_sqrt_meff_) X(ct_spring_) X(ct_roll_)
+#define REGOLITH_WORLD_STATE_BONDS(X)                                                                       \
+  X(bond_a_) X(bond_b_) X(bond_k_) X(bond_zeta_) X(bond_c_) X(bond_rest_) X(bond_fx_) X(bond_fy_) X(excl_a_) X(excl_b_)
 
 std::vector<std::uint8_t> World::save() const {
   ByteWriter w;
@@ -113,6 +115,8 @@ std::vector<std::uint8_t> World::save() const {
     w.vec(v);
   }
   REGOLITH_WORLD_STATE(X)
+  w.vec(contact_forces_kept_ ? ct_out_ : std::vector<ContactOut>{});
+  REGOLITH_WORLD_STATE_BONDS(X)
 #undef X
   w.pod<std::uint64_t>(servos_.size());
   for (const auto& [b, d] : servos_) {
@@ -121,7 +125,8 @@ std::vector<std::uint8_t> World::save() const {
     for (double v : {d.target, d.gain, d.max_speed}) w.pod(v);
   }
   w.pod<std::uint64_t>(n_dd_);
-  for (bool b : {prepared_, balance_started_, forces_valid_, need_rebuild_, rolling_on_}) w.pod<std::uint8_t>(b);
+  for (bool b : {prepared_, balance_started_, forces_valid_, need_rebuild_, rolling_on_, contact_forces_kept_})
+    w.pod<std::uint8_t>(b);
   for (double v : {dt_, dt_crit_, skin_, growth_, time_, energy_offset_, energy_floor_, energy_min_, bond_elastic_}) w.pod(v);
   w.pod<std::int32_t>(substeps_);
   w.pod(energy_);
@@ -137,8 +142,10 @@ World World::load(std::span<const std::uint8_t> bytes) {
   if (std::memcmp(bytes.data(), kMagic, 8) != 0) ByteReader::fail("not a regolith world checkpoint (bad magic)");
   r.at = 8;
   // Not damage, an older (or newer) writer: said as such.
-  if (const auto f = r.pod<std::uint32_t>(); f != kFormat)
-    throw std::runtime_error("checkpoint of format " + std::to_string(f) + ", this build reads format " + std::to_string(kFormat));
+  const auto format = r.pod<std::uint32_t>();
+  if (format != kFormat && format != 2)
+    throw std::runtime_error("checkpoint of format " + std::to_string(format) + ", this build reads formats 2 and " +
+                             std::to_string(kFormat));
   if (const auto v = r.pod<int>(); v != kPhysicsVersion)
     throw std::runtime_error("checkpoint written by physics version " + std::to_string(v) + ", this engine is " +
                              std::to_string(kPhysicsVersion));
@@ -161,6 +168,12 @@ World World::load(std::span<const std::uint8_t> bytes) {
   w.disk_.resize(ex.size());
   for (std::size_t e = 0; e < ex.size(); ++e) w.disk_[e].x = ex[e], w.disk_[e].y = ey[e], w.disk_[e].r = er[e];
   REGOLITH_WORLD_STATE(X)
+  r.vec(w.ct_out_);
+  if (format == 2) {  // the bodies' gather lists: derived now
+    std::vector<std::uint32_t> begin, refs;
+    r.vec(begin), r.vec(refs);
+  }
+  REGOLITH_WORLD_STATE_BONDS(X)
 #undef X
   const auto ns = r.pod<std::uint64_t>();
   if (ns > w.bx_.size()) ByteReader::fail("servo count " + std::to_string(ns));
@@ -174,6 +187,8 @@ World World::load(std::span<const std::uint8_t> bytes) {
   }
   w.n_dd_ = r.pod<std::uint64_t>();
   for (bool* b : {&w.prepared_, &w.balance_started_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_}) *b = r.flag();
+  w.contact_forces_kept_ = format == 2 ? w.forces_valid_ : r.flag();
+  if (format == 2 && !w.contact_forces_kept_) w.ct_out_.clear();
   for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_, &w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_min_,
                     &w.bond_elastic_})
     *v = r.pod<double>();
@@ -188,13 +203,11 @@ World World::load(std::span<const std::uint8_t> bytes) {
   const std::size_t nb = w.bx_.size(), ne = w.disk_.size(), nc = w.ct_a_.size();
   bool ok = w.belem_.size() == nb + 1 && w.bcap_.size() == nb + 1 && w.belem_.back() == ne &&
             w.bcap_.back() == w.cp_r_.size() && w.n_dd_ <= nc && w.ct_b_.size() == nc && w.ct_spring_.size() == nc &&
-            w.ct_out_.size() == nc && (w.bref_begin_.empty() || w.bref_begin_.size() == nb + 1) &&
-            w.bref_.size() == 2 * nc && w.ex_body_.size() == ne;
+            w.ex_body_.size() == ne && w.ct_out_.size() == (w.contact_forces_kept_ ? nc : 0);
   for (std::size_t c = 0; ok && c < nc; ++c)
     ok = w.ct_a_[c] < ne && (c < w.n_dd_ ? w.ct_b_[c] < ne : w.ct_b_[c] < w.cp_r_.size());
   for (std::uint32_t b : w.ex_body_) ok = ok && b < nb;
   for (std::uint32_t b : w.cp_body_) ok = ok && b < nb;
-  for (std::uint32_t ref : w.bref_) ok = ok && (ref >> 1) < nc;
   const std::size_t ncap = w.cp_r_.size();
   for (const auto* v : {&w.by_, &w.ba_, &w.bvx_, &w.bvy_, &w.bw_, &w.bfx_, &w.bfy_, &w.btq_, &w.bm_, &w.bi_, &w.binv_m_,
                         &w.binv_i_})
@@ -212,10 +225,6 @@ World World::load(std::span<const std::uint8_t> bytes) {
   for (std::uint16_t m : w.ex_mat_) ok = ok && m < nm;
   for (std::uint16_t m : w.cp_mat_) ok = ok && m < nm;
   for (std::size_t b = 0; ok && b < nb; ++b) ok = w.belem_[b] <= w.belem_[b + 1] && w.bcap_[b] <= w.bcap_[b + 1];
-  if (!w.bref_begin_.empty()) {
-    for (std::size_t b = 0; ok && b < nb; ++b) ok = w.bref_begin_[b] <= w.bref_begin_[b + 1];
-    ok = ok && w.bref_begin_.back() == w.bref_.size();
-  }
   ok = ok && static_cast<std::uint8_t>(w.status_.reason) <= static_cast<std::uint8_t>(StopReason::energy_growth);
   ok = ok && static_cast<int>(w.def_.mass_model) <= 1;
   const std::size_t nbond = w.bond_a_.size();
@@ -229,6 +238,7 @@ World World::load(std::span<const std::uint8_t> bytes) {
   if (!ok) ByteReader::fail("inconsistent array sizes or indices");
   w.index_bonds();
   w.index_centred_chunks();
+  w.index_scatter();
   w.write_body_fields();
   if (r.at != bytes.size()) ByteReader::fail(std::to_string(bytes.size() - r.at) + " trailing bytes");
   return w;

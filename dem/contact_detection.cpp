@@ -205,23 +205,9 @@ void World::rebuild() {
   fit_keep(ct_pair_, n);
   fit_keep(ct_sqrt_meff_, n);
   refresh_effective_masses();
-  fit(ct_out_, n, ContactOut{0, 0, {0, 0}});
-
-  // Gather lists: each body's contacts in contact order, so its force sum has a fixed order.
-  const std::size_t nb = bx_.size();
-  bref_begin_.assign(nb + 1, 0);
-  const auto body_b = [&](std::size_t c) { return c >= n_dd ? cp_body_[ct_b_[c]] : ex_body_[ct_b_[c]]; };
-  for (std::size_t c = 0; c < n; ++c) {
-    ++bref_begin_[ex_body_[ct_a_[c]] + 1];
-    ++bref_begin_[body_b(c) + 1];
-  }
-  for (std::size_t b = 0; b < nb; ++b) bref_begin_[b + 1] += bref_begin_[b];
-  fit_keep(bref_, 2 * n);
-  count_.assign(bref_begin_.begin(), bref_begin_.end() - 1);
-  for (std::size_t c = 0; c < n; ++c) {
-    bref_[count_[ex_body_[ct_a_[c]]]++] = static_cast<std::uint32_t>(c << 1);
-    bref_[count_[body_b(c)]++] = static_cast<std::uint32_t>((c << 1) | 1u);
-  }
+  index_scatter();
+  contact_forces_kept_ = false;  // the list they belonged to is gone
+  if (!keep_contact_forces_) std::vector<ContactOut>().swap(ct_out_);
 
   for (std::size_t e = 0; e < ne; ++e) ex_xref_[e] = disk[e].x, ex_yref_[e] = disk[e].y;
   for (std::size_t k = 0; k < cp_r_.size(); ++k) {
@@ -255,6 +241,55 @@ void World::refresh_effective_masses() {
       ct_sqrt_meff_[c] = inv > 0 ? std::sqrt(1.0 / inv) : 0.0;
     }
   });
+}
+
+void World::index_scatter() {
+  // Which contact sides the force pass adds straight into their body's force, and which it
+  // leaves in a slot for afterwards. A body's sum must run in contact order whatever the
+  // thread count. The chunks of contacts (disk-disk, then disk-capsule) run concurrently, so
+  // only the first chunk that touches a body adds into it directly: its terms come first in
+  // contact order. Every later term goes to a slot, and slots are added, in order, once the
+  // chunks are done. Slots are numbered in contact order, so each body's are ascending.
+  const std::size_t n = ct_a_.size(), nb = bx_.size(), n_dd = n_dd_;
+  const std::size_t chunks_dd = chunk_count(n_dd), chunks = chunks_dd + chunk_count(n - n_dd);
+  constexpr std::uint32_t kNone = ~std::uint32_t{0};
+  count_.assign(nb, kNone);  // first chunk that touches each body
+  std::vector<std::uint32_t> later(nb, 0);  // slots per body
+  fit_keep(ct_defer_, n);
+  defer_base_.assign(chunks + 1, 0);
+  const auto body_of = [&](std::size_t c, int k) {
+    return k == 0 ? ex_body_[ct_a_[c]] : c >= n_dd ? cp_body_[ct_b_[c]] : ex_body_[ct_b_[c]];
+  };
+  for (std::size_t c = 0; c < n; ++c) {
+    const auto chunk = static_cast<std::uint32_t>(c >= n_dd ? chunks_dd + (c - n_dd) / kChunk : c / kChunk);
+    const std::uint32_t side[2] = {body_of(c, 0), body_of(c, 1)};
+    std::uint8_t flags = 0;
+    for (int k = 0; k < 2; ++k) {
+      std::uint32_t& first = count_[side[k]];
+      if (first == kNone) first = chunk;
+      if (first != chunk) flags |= static_cast<std::uint8_t>(1u << k), ++later[side[k]], ++defer_base_[chunk + 1];
+    }
+    ct_defer_[c] = flags;
+  }
+  for (std::size_t k = 0; k < chunks; ++k) defer_base_[k + 1] += defer_base_[k];
+  defer_body_.clear();
+  defer_begin_.assign(1, 0);
+  for (std::size_t b = 0; b < nb; ++b)
+    if (later[b] > 0) {
+      defer_body_.push_back(static_cast<std::uint32_t>(b));
+      defer_begin_.push_back(defer_begin_.back() + later[b]);
+    }
+  // Each body's slots, in contact order: later[] becomes the body's next place in defer_slot_.
+  const std::uint32_t n_slots = defer_base_[chunks];
+  fit_keep(defer_slot_, n_slots);
+  for (std::size_t k = 0; k < defer_body_.size(); ++k) later[defer_body_[k]] = defer_begin_[k];
+  std::uint32_t slot = 0;
+  for (std::size_t c = 0; c < n; ++c) {
+    for (int k = 0; k < 2; ++k)
+      if (ct_defer_[c] & (1u << k)) defer_slot_[later[body_of(c, k)]++] = slot++;
+  }
+  fit_keep(slot_, 3 * static_cast<std::size_t>(n_slots));
+  std::vector<std::uint32_t>().swap(count_);
 }
 
 std::vector<std::pair<int, int>> World::neighbour_pairs() const {

@@ -1,9 +1,11 @@
-// The force pass: every contact computes its force from the law in contact_law.hpp, then
-// every body gathers its contacts in a fixed order (bit-identical for any thread count).
+// The force pass: every contact computes its force from the law in contact_law.hpp and adds
+// it into its two bodies, each body's sum in contact order (bit-identical for any thread
+// count; World::index_scatter says how).
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
 
 #include "dem/contact_law.hpp"
 #include "dem/geometry.hpp"
@@ -69,6 +71,34 @@ inline void respond(const PairConsts& pc, double sqrt_meff, bool touching, doubl
   }
 }
 
+// Adds each contact into its bodies' force and torque. A side flagged in `defer` goes to the
+// chunk's next slot instead (side b's force negated: x + (-f) is x - f to the bit), for
+// World::add_deferred to add in order once every chunk is done.
+struct Scatter {
+  double* __restrict fx;
+  double* __restrict fy;
+  double* __restrict tq;
+  double* __restrict slot;  // fx, fy, torque per slot
+  const std::uint8_t* __restrict defer;
+  std::uint32_t next;  // the chunk's next slot
+  [[gnu::always_inline]] void put(std::size_t c, std::uint32_t ba, std::uint32_t bb, double f_x, double f_y, double ta,
+                                  double tb) {
+    const std::uint8_t d = defer[c];
+    if (d & 1u) {
+      double* q = slot + 3 * std::size_t{next++};
+      q[0] = f_x, q[1] = f_y, q[2] = ta;
+    } else {
+      fx[ba] += f_x, fy[ba] += f_y, tq[ba] += ta;
+    }
+    if (d & 2u) {
+      double* q = slot + 3 * std::size_t{next++};
+      q[0] = -f_x, q[1] = -f_y, q[2] = tb;
+    } else {
+      fx[bb] -= f_x, fy[bb] -= f_y, tq[bb] += tb;
+    }
+  }
+};
+
 // The disk-disk pass without rolling resistance, vectorised: the hot loop of every dense bed.
 // It is written without branches or running sums so that the compiler vectorises it under
 // `omp simd`: each contact's force, history and energy terms are computed lane by lane, and
@@ -80,10 +110,11 @@ struct DdArgs {
   const std::uint16_t* cpair;
   const double* csm;
   double* cspring;
-  double* out;  // ContactOut records, 4 doubles each
+  double* out;  // ContactOut records, 4 doubles each; nullptr when they are not kept
   const double *kn, *ks, *mu, *cn, *cs, *hiks;  // per pair
   double dt_hist, step_dt;
   const DiskRecord* rec;
+  const std::uint32_t* ebody;
 };
 
 // Side a's and side b's record fields for a run of contacts, field-major: what the AVX-512
@@ -172,7 +203,7 @@ struct DdOut {
 // Contacts [c0, c0 + n). With lanes, the disks' and bodies' fields come from it (contact
 // c0 + q in column q) instead of from the arrays; the arithmetic is the same.
 [[gnu::always_inline]] inline void dd_forces(const DdArgs& g, std::size_t c0, std::size_t n, EnergyTerms& et,
-                                             const LaneFields* lanes = nullptr) {
+                                             double* run_out, const LaneFields* lanes = nullptr) {
   const std::uint16_t* __restrict cpair = g.cpair + c0;
   const double* __restrict csm = g.csm + c0;
   const double* __restrict pkn = g.kn;
@@ -181,7 +212,7 @@ struct DdOut {
   const double* __restrict pcn = g.cn;
   const double* __restrict pcs = g.cs;
   const double* __restrict phiks = g.hiks;
-  const DdOut o{g.cspring + c0, g.out + 4 * c0, et.elastic, et.damp, et.fric, et.ratio, et.touching};
+  const DdOut o{g.cspring + c0, run_out, et.elastic, et.damp, et.fric, et.ratio, et.touching};
   const double dt_hist = g.dt_hist, step_dt = g.step_dt;
   const bool age = dt_hist > 0;
   if (lanes) {
@@ -245,13 +276,30 @@ struct DdSums {
   sums = s;
 }
 
-// One chunk of contacts [c0, c1): forces out, the chunk's sums back.
-[[gnu::always_inline, maybe_unused]] inline void dd_chunk_body(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) {
+// Contacts [c0, c0 + n), whose ContactOut records are in run_out, into their bodies (and
+// into the kept records).
+[[gnu::always_inline]] inline void dd_scatter(const DdArgs& g, std::size_t c0, std::size_t n, const double* run_out,
+                                              Scatter& sc) {
+  const std::uint32_t* __restrict ca = g.ca + c0;
+  const std::uint32_t* __restrict cb = g.cb + c0;
+  const std::uint32_t* __restrict ebody = g.ebody;
+  for (std::size_t q = 0; q < n; ++q) {
+    const double* o = run_out + 4 * q;
+    sc.put(c0 + q, ebody[ca[q]], ebody[cb[q]], o[0], o[1], o[2], o[3]);
+  }
+  if (g.out) std::memcpy(g.out + 4 * c0, run_out, n * sizeof(ContactOut));
+}
+
+// One chunk of contacts [c0, c1): forces into the bodies, the chunk's sums back.
+[[gnu::always_inline, maybe_unused]] inline void dd_chunk_body(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s,
+                                                               Scatter& sc) {
   EnergyTerms et;
+  alignas(64) double run_out[4 * kBlock];
   for (std::size_t b = c0; b < c1; b += kBlock) {
     const std::size_t n = std::min(kBlock, c1 - b);
-    dd_forces(g, b, n, et);
+    dd_forces(g, b, n, et, run_out);
     dd_sum(et, n, s);
+    dd_scatter(g, b, n, run_out, sc);
   }
 }
 
@@ -272,9 +320,11 @@ struct DdSums {
 // 64-byte loads per contact instead of sixteen gathered fields), then the law runs on them.
 // A scratch kernel of this law on a settled bed of 10,000 disks took 8.9 ns per pair this
 // way against 22 ns gathering.
-[[gnu::target("arch=x86-64-v4")]] void dd_chunk_v4(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) {
+[[gnu::target("arch=x86-64-v4")]] void dd_chunk_v4(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s,
+                                                   Scatter& sc) {
   EnergyTerms et;
   LaneFields lanes;
+  alignas(64) double run_out[4 * kLaneRun];
   for (std::size_t b = c0; b < c1; b += kLaneRun) {
     const std::size_t n = std::min(kLaneRun, c1 - b);
     for (std::size_t q = 0; q < n; q += 8) {
@@ -286,19 +336,21 @@ struct DdSums {
       records_to_lanes(g.rec, ia, lanes.f, q);
       records_to_lanes(g.rec, ib, lanes.f + 8, q);
     }
-    dd_forces(g, b, n, et, &lanes);
+    dd_forces(g, b, n, et, run_out, &lanes);
     dd_sum(et, n, s);
+    dd_scatter(g, b, n, run_out, sc);
   }
 }
-[[gnu::target("arch=x86-64-v3")]] void dd_chunk_v3(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s) {
-  dd_chunk_body(g, c0, c1, s);
+[[gnu::target("arch=x86-64-v3")]] void dd_chunk_v3(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s,
+                                                   Scatter& sc) {
+  dd_chunk_body(g, c0, c1, s, sc);
 }
 #endif
 
 // The vectorised pass for an instruction set, or nullptr for the scalar pass. Without
 // AVX-512 the scalar pass is the faster (measured: regolith bench --isa), so it is the
 // automatic choice there.
-using DdChunkFn = void (*)(const DdArgs&, std::size_t, std::size_t, DdSums&);
+using DdChunkFn = void (*)(const DdArgs&, std::size_t, std::size_t, DdSums&, Scatter&);
 
 bool cpu_has(KernelIsa isa) {
 #ifdef REGOLITH_KERNEL_CLONES
@@ -391,11 +443,24 @@ void World::compute_forces(bool update_history) {
   const double* __restrict csm = ct_sqrt_meff_.data();
   double* __restrict cspring = ct_spring_.data();
   double* __restrict croll = ct_roll_.data();
-  ContactOut* __restrict out = ct_out_.data();
+  const bool keep = keep_contact_forces_;
+  if (keep) ct_out_.resize(n);
+  ContactOut* __restrict out = keep ? ct_out_.data() : nullptr;
+  // Each body's force and torque start from zero; the chunks add their contacts into them.
+  const std::size_t nb = bx_.size();
+  for_chunks(exec(), nb, [this](std::size_t, std::size_t b0, std::size_t b1) {
+    std::fill(bfx_.begin() + b0, bfx_.begin() + b1, 0.0);
+    std::fill(bfy_.begin() + b0, bfy_.begin() + b1, 0.0);
+    std::fill(btq_.begin() + b0, btq_.begin() + b1, 0.0);
+  });
+  const auto scatter = [this](std::size_t chunk) {
+    return Scatter{bfx_.data(), bfy_.data(), btq_.data(), slot_.data(), ct_defer_.data(), defer_base_[chunk]};
+  };
   const double step_dt = dt_;
   // Captured by value: pointers held in the closure would be reloaded on every iteration.
   auto dd = [=, &acc, &pcs]<bool kRolling>(std::size_t chunk, std::size_t c0, std::size_t c1) {
     Partial a;  // local, so the sums stay in registers (a heap struct may alias the outputs)
+    Scatter sc = scatter(chunk);
     for (std::size_t c = c0; c < c1; ++c) {
       const std::uint32_t i = ca[c], j = cb[c];
       const double dx = disk[j].x - disk[i].x, dy = disk[j].y - disk[i].y;
@@ -407,7 +472,8 @@ void World::compute_forces(bool update_history) {
           a.fric += old * old * pcs[cpair[c]].half_inv_ks;
           if (dt > 0) cspring[c] = 0.0;
         }
-        out[c] = {0.0, 0.0, {0.0, 0.0}};
+        sc.put(c, ebody[i], ebody[j], 0.0, 0.0, 0.0, 0.0);
+        if (keep) out[c] = {0.0, 0.0, {0.0, 0.0}};
         if constexpr (kRolling) {
           const double rold = croll[c];
           if (rold != 0.0) {
@@ -436,12 +502,14 @@ void World::compute_forces(bool update_history) {
       // Torques about each body's centre: (p - X) x F, and the rolling torque.
       const double ta = (px - bx[bi]) * fy - (py - by[bi]) * fx + mr;
       const double tb = -((px - bx[bj]) * fy - (py - by[bj]) * fx) - mr;
-      out[c] = {fx, fy, {ta, tb}};
+      sc.put(c, bi, bj, fx, fy, ta, tb);
+      if (keep) out[c] = {fx, fy, {ta, tb}};
     }
     acc[chunk] = a;
   };
   auto dc = [&]<bool kRolling>(std::size_t chunk, std::size_t q0, std::size_t q1) {
     Partial& a = acc[chunks_dd + chunk];
+    Scatter sc = scatter(chunks_dd + chunk);
     for (std::size_t q = q0; q < q1; ++q) {
       const std::size_t c = n_dd_ + q;
       const std::uint32_t i = ct_a_[c], k = ct_b_[c];
@@ -466,7 +534,8 @@ void World::compute_forces(bool update_history) {
                         u / di.r, dt_, dt, ct_spring_[c], kRolling ? &ct_roll_[c] : nullptr, fx, fy, &mr, a);
       const double ta = (px - bx_[bi]) * fy - (py - by_[bi]) * fx + mr;
       const double tb = -((px - bx_[bj]) * fy - (py - by_[bj]) * fx) - mr;
-      ct_out_[c] = {fx, fy, {ta, tb}};
+      sc.put(c, bi, bj, fx, fy, ta, tb);
+      if (keep) ct_out_[c] = {fx, fy, {ta, tb}};
     }
   };
   const DdChunkFn kernel = dd_chunk();
@@ -481,10 +550,11 @@ void World::compute_forces(bool update_history) {
     const DdArgs g{ca, cb, cpair, csm, cspring, reinterpret_cast<double*>(out),
                    pair_soa_.data(), pair_soa_.data() + np, pair_soa_.data() + 2 * np, pair_soa_.data() + 3 * np,
                    pair_soa_.data() + 4 * np, pair_soa_.data() + 5 * np, dt, step_dt,
-                   disk_.data()};
+                   disk_.data(), ebody};
     for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) {
       DdSums s;
-      kernel(g, b, e, s);
+      Scatter sc = scatter(k);
+      kernel(g, b, e, s, sc);
       Partial a;
       a.elastic = s.elastic, a.damp = s.damp, a.fric = s.fric, a.max_ratio = s.max_ratio, a.sum_ratio = s.sum_ratio;
       a.touching = s.touching;
@@ -492,6 +562,9 @@ void World::compute_forces(bool update_history) {
     });
     for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
   }
+
+  add_deferred();
+  contact_forces_kept_ = keep;
 
   double elastic = 0, damp = 0, fric = 0, max_ratio = 0, sum_ratio = 0;
   std::int64_t touching = 0;
@@ -515,57 +588,38 @@ void World::compute_forces(bool update_history) {
   forces_valid_ = true;
 }
 
-namespace {
-
-// One body's force and torque: the sum of its contacts' in contact order. Side b takes -f
-// without a branch on the side (the same bits as subtracting f), by flipping the sign bits
-// of the pair (fx, fy) at once. (A multiplication by +-1 was compiled into a branch, and the
-// branch mispredicts where a body's refs change side: 20 % of the step on a 100,000-disk
-// bed; flipping each component through an integer register cost a fifth of the gather.)
-using Pair = double __attribute__((vector_size(16)));
-using PairBits = std::uint64_t __attribute__((vector_size(16)));
-struct GatherSum {
-  Pair f{0.0, 0.0};
-  double tq = 0;
-  [[gnu::always_inline]] void add(const ContactOut* __restrict out, std::uint32_t ref) {
-    static constexpr PairBits kFlip[2] = {{0, 0}, {std::uint64_t{1} << 63, std::uint64_t{1} << 63}};
-    const ContactOut& o = out[ref >> 1];
-    const std::uint32_t side = ref & 1u;
-    Pair p;
-    std::memcpy(&p, &o.fx, sizeof p);
-    f += reinterpret_cast<Pair>(reinterpret_cast<PairBits>(p) ^ kFlip[side]);
-    tq += o.t[side];
-  }
-  [[gnu::always_inline]] void store(double* fx, double* fy, double* t, std::uint32_t b) const {
-    fx[b] = f[0], fy[b] = f[1], t[b] = tq;
-  }
-};
-
-}  // namespace
-
-void World::gather(bool kick) {
-  // F = sum of +-f and T = sum of the side's torque, each body over its contacts in contact
-  // order. With kick, the second half-kick of velocity Verlet follows in the same pass,
-  // while the body's data is in cache.
-  const ContactOut* __restrict out = ct_out_.data();
-  const std::size_t nb = bx_.size();
-  const std::uint32_t* __restrict rbegin = bref_begin_.data();
-  const std::uint32_t* __restrict refs = bref_.data();
-  double* __restrict ofx = bfx_.data();
-  double* __restrict ofy = bfy_.data();
-  double* __restrict otq = btq_.data();
-  partial_.resize(std::max(partial_.size(), chunk_count(nb)));
-  for_chunks(exec(), nb, [=, this](std::size_t chunk, std::size_t b0, std::size_t b1) {
-    for (std::size_t b = b0; b < b1; ++b) {
-      GatherSum s;
-      for (std::uint32_t r = rbegin[b]; r < rbegin[b + 1]; ++r) s.add(out, refs[r]);
-      s.store(ofx, ofy, otq, static_cast<std::uint32_t>(b));
+void World::add_deferred() {
+  // The slots' terms, each body's in contact order, after what its first chunk added.
+  const std::uint32_t* __restrict body = defer_body_.data();
+  const std::uint32_t* __restrict begin = defer_begin_.data();
+  const std::uint32_t* __restrict slots = defer_slot_.data();
+  const double* __restrict slot = slot_.data();
+  double* __restrict fx = bfx_.data();
+  double* __restrict fy = bfy_.data();
+  double* __restrict tq = btq_.data();
+  for_chunks(exec(), defer_body_.size(), [=](std::size_t, std::size_t k0, std::size_t k1) {
+    for (std::size_t k = k0; k < k1; ++k) {
+      const std::uint32_t b = body[k];
+      double x = fx[b], y = fy[b], t = tq[b];
+      for (std::uint32_t r = begin[k]; r < begin[k + 1]; ++r) {
+        const double* q = slot + 3 * std::size_t{slots[r]};
+        x += q[0], y += q[1], t += q[2];
+      }
+      fx[b] = x, fy[b] = y, tq[b] = t;
     }
-    if (kick) kick_second_half(chunk, b0, b1);
   });
 }
 
+void World::second_half_kicks() {
+  const std::size_t nb = bx_.size();
+  partial_.resize(std::max(partial_.size(), chunk_count(nb)));
+  for_chunks(exec(), nb, [this](std::size_t chunk, std::size_t b0, std::size_t b1) { kick_second_half(chunk, b0, b1); });
+}
+
 std::vector<World::ContactView> World::touching_contacts() const {
+  if (!contact_forces_kept_)
+    throw std::logic_error(keep_contact_forces_ ? "touching_contacts: no force evaluation since the contact list was built; step first"
+                                                : "touching_contacts: contact forces are not kept (keep_contact_forces(true), then step)");
   std::vector<ContactView> out;
   for (std::size_t c = 0; c < ct_a_.size(); ++c) {
     const ContactOut& o = ct_out_[c];

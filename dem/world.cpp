@@ -134,7 +134,6 @@ int World::add_body(const BodyDef& def) {
     bsub_.push_back(0);
   }
   if (!partner_begin_.empty()) partner_begin_.push_back(partner_begin_.back());
-  if (!bref_begin_.empty()) bref_begin_.push_back(bref_begin_.back());  // no contacts yet: a checkpoint stays whole
   for (const DiskDef& d : def.disks) {
     disk_.push_back({d.x, d.y, d.r, cx, cy, def.vx, def.vy, def.omega});
     ex_lx_.push_back(d.x - cx);
@@ -270,7 +269,7 @@ void World::bond_forces() {
 // The bonded bodies' share of a step: half a kick of their slow forces (contacts, gravity,
 // body forces) as in velocity Verlet, then substeps of velocity Verlet under the bond
 // forces alone that carry them through the whole step; the second slow half-kick comes with
-// everyone else's in gather(). In body order on the calling thread, so any thread count
+// everyone else's in second_half_kicks(). In body order on the calling thread, so any thread count
 // gives the same bits.
 void World::step_bonded(double& fixed_work) {
   const double h = 0.5 * dt_, gx = def_.gx, gy = def_.gy;
@@ -502,7 +501,8 @@ std::size_t World::memory_bytes() const {
   add(bx_, by_, ba_, bvx_, bvy_, bw_, bfx_, bfy_, btq_, bm_, bi_, binv_m_, binv_i_, bex_, bey_, bfix_, belem_, bcap_, servos_);
   add(disk_, ex_lx_, ex_ly_, ex_xref_, ex_yref_, ex_body_, ex_mat_, centred_chunk_);
   add(cp_lax_, cp_lay_, cp_lbx_, cp_lby_, cp_ax_, cp_ay_, cp_bx_, cp_by_, cp_refx_, cp_refy_, cp_r_, cp_body_, cp_mat_);
-  add(ct_a_, ct_b_, ct_pair_, ct_sqrt_meff_, ct_spring_, ct_roll_, ct_out_, bref_begin_, bref_);
+  add(ct_a_, ct_b_, ct_pair_, ct_sqrt_meff_, ct_spring_, ct_roll_, ct_out_, ct_defer_, defer_base_, defer_body_, defer_begin_,
+      defer_slot_, slot_);
   add(old_a_, old_b_, count_, old_spring_, old_roll_, cell_start_, cell_items_, partial_, pair_consts_);
   add(bond_a_, bond_b_, bond_k_, bond_zeta_, bond_c_, bond_rest_, bond_fx_, bond_fy_, bsub_, sub_bodies_, excl_a_, excl_b_,
       partner_begin_, partner_);
@@ -656,7 +656,7 @@ void World::prepare() {
     const double before = balance_started_ ? mechanical_energy_now() : 0.0;
     if (!bond_a_.empty()) bond_forces();
     write_body_fields();  // velocities may have been set since the elements were placed
-    compute_forces(false), gather(false);
+    compute_forces(false);
     rebase_energy(before);
   }
   prepared_ = true;
@@ -733,7 +733,7 @@ Status World::step() {
   }
   if (need_rebuild_ || std::sqrt(disp2) + growth_ > 0.5 * skin_) rebuild();
   compute_forces(true);
-  gather(true);
+  second_half_kicks();
   reduce_second_half(work, ok);
   energy_.work_input += work;
   time_ += dt_;

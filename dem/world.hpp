@@ -44,8 +44,8 @@ struct alignas(64) DiskRecord {
 };
 static_assert(sizeof(DiskRecord) == 8 * sizeof(double), "the AVX-512 pass loads a record as 8 doubles");
 
-// Output of the force pass, one record per contact so the gather touches one cache line:
-// force on side a (N/m) and the torque on each side's body about its centre (N m/m).
+// One contact's share of the force pass, kept for touching_contacts(): the force on side a
+// (N/m) and the torque on each side's body about its centre (N m/m).
 struct ContactOut {
   double fx, fy;
   double t[2];  // side a, side b
@@ -269,7 +269,15 @@ class World {
     double fx, fy;    // force on the disk, N/m
     double px, py;    // contact point, m
   };
+  // Needs the contact forces kept (keep_contact_forces, on by default) through the last force
+  // evaluation; throws std::logic_error otherwise.
   std::vector<ContactView> touching_contacts() const;
+  // Whether the force pass keeps each contact's force for touching_contacts(): 32 bytes per
+  // contact, about 70 per element of a dense bed, and a stream of stores every step. Off, the
+  // pass adds each contact into its bodies and keeps nothing. Switching it on takes effect
+  // from the next force evaluation (the next step); it is not part of the saved state.
+  void keep_contact_forces(bool on) { keep_contact_forces_ = on; }
+  bool contact_forces_kept() const { return contact_forces_kept_; }
   // Every candidate pair of the neighbour list (touching or not), as (element, element).
   std::vector<std::pair<int, int>> neighbour_pairs() const;
   // The same pairs found by an O(N^2) scan, for tests of the grid.
@@ -293,7 +301,9 @@ class World {
   double update_positions(bool& in_domain, int& bad_element, bool bodies_placed);
   void rebuild();
   void compute_forces(bool update_history);
-  void gather(bool kick);
+  void index_scatter();
+  void add_deferred();
+  void second_half_kicks();
   void kick_second_half(std::size_t chunk, std::size_t b0, std::size_t b1);
   void reduce_second_half(double& fixed_work, bool& finite);
   void rebase_energy(double before);
@@ -353,10 +363,16 @@ class World {
   std::vector<double> ct_sqrt_meff_;  // sqrt(kg/m)
   std::vector<double> ct_spring_;     // tangential spring history, N/m
   std::vector<double> ct_roll_;       // rolling spring history, N m/m (only when rolling is on)
-  std::vector<ContactOut> ct_out_;
+  std::vector<ContactOut> ct_out_;  // only while keep_contact_forces_
   std::size_t n_dd_ = 0;
-  // Body gather lists: for body b, refs (contact << 1 | side) in [bref_begin_[b], bref_begin_[b+1]).
-  std::vector<std::uint32_t> bref_begin_, bref_;
+  // How the force pass adds contacts into bodies (derived by index_scatter() at each rebuild
+  // and on load). Per contact, bit k set: side k's term goes to a slot, not straight into its
+  // body. Per chunk of contacts (disk-disk chunks, then disk-capsule), its first slot (and the
+  // total at the end). The bodies with slots, ascending, and each one's slots in contact order
+  // in [defer_begin_[k], defer_begin_[k + 1]). The slots: fx, fy, torque, written each pass.
+  std::vector<std::uint8_t> ct_defer_;
+  std::vector<std::uint32_t> defer_base_, defer_body_, defer_begin_, defer_slot_;
+  std::vector<double> slot_;
   // Rebuild scratch. The old list (old_*) lives only through the history merge, the cell
   // grid and the counts only through the rebuild; then they are released: the old list would
   // hold 16 bytes per contact between rebuilds, a sixth of the world, and the grid 4 bytes per
@@ -400,6 +416,8 @@ class World {
   bool forces_valid_ = false;
   bool need_rebuild_ = true;
   bool rolling_on_ = false;
+  bool keep_contact_forces_ = true;
+  bool contact_forces_kept_ = false;  // ct_out_ holds the last force evaluation's
   double dt_ = 0, dt_crit_ = 0, skin_ = 0;  // skin_: the one the contact list was built with
   double growth_ = 0;  // largest radius growth since the last rebuild, m
   double time_ = 0;

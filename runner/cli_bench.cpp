@@ -123,6 +123,7 @@ void run_bench(const BenchOptions& opt) {
       dem::World w = dem::World::load(bed);
       TbbExecutor ex(t);
       w.set_executor(&ex);
+      w.keep_contact_forces(false);  // as a wheel drive steps: nothing here reads them
       const long long rebuilds0 = w.counters().rebuilds;
       w.run(5);  // warm the caches and the thread pool
       const double t1 = now();

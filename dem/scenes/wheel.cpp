@@ -417,6 +417,13 @@ void WheelTest::finish() {
   phase_ = WheelPhase::done;
 }
 
+bool WheelTest::contacts_read_after(std::int64_t step) const {
+  const bool series = step % series_every_ == 0 || step >= drive_steps_;
+  const bool snapshot = next_snapshot_ < spec_.snapshots.size() &&
+                        step >= static_cast<std::int64_t>(spec_.snapshots[next_snapshot_] * static_cast<double>(drive_steps_));
+  return series || snapshot;
+}
+
 bool WheelTest::advance(std::int64_t max_steps) {
   const auto b = static_cast<std::size_t>(wheel_);
   if (at_rest_) return false;  // held there until drive_from_rest()
@@ -427,6 +434,10 @@ bool WheelTest::advance(std::int64_t max_steps) {
       ++next_snapshot_;
     }
     if (charge_ && world_.counters().steps % kChargeUpdate == 0) charge_->apply(world_);
+    // While driving, the contacts' forces are kept only for the steps whose contacts are read
+    // (the series' Eq. 10 cross-check and the snapshots): about 70 bytes per element and a
+    // stream of stores every step otherwise.
+    world_.keep_contact_forces(phase_ != WheelPhase::drive || contacts_read_after(step_in_phase_ + 1));
     const Status st = world_.step();
     if (!st.ok()) {
       std::string why = std::string("wheel test stopped in the ") + to_string(phase_) + " phase: " + st.message;

@@ -174,6 +174,7 @@ class WheelTest {
   WheelSample sample() const;
   void start_drive();
   void take_snapshot();
+  bool contacts_read_after(std::int64_t step) const;  // a drive step whose contacts are read
   void finish();
 
   WheelTestSpec spec_;

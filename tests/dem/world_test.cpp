@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <stdexcept>
 #include <tuple>
 
 #include "dem/random.hpp"
@@ -73,6 +74,32 @@ TEST(World, DisksOnlyBedIsBitIdenticalAcrossThreads) {
     if (threads == 1) reference = w.state_hash();
     EXPECT_EQ(w.state_hash(), reference) << threads << " threads";
   }
+}
+
+// The force pass adds each contact into its two bodies as it goes; chunks of contacts run at
+// once, and a body touched by several has its later terms held back and added in order. Each
+// body's force must still be its contacts' forces summed in contact order, to the bit.
+TEST(World, BodyForceIsItsContactsSummedInContactOrder) {
+  scenes::DenseBedSpec spec;
+  spec.elements = 3000;  // several chunks of contacts, so some bodies' terms are held back
+  spec.settle_steps = 3000;
+  World w = scenes::make_dense_bed(spec);
+  runner::TbbExecutor ex(2);
+  w.set_executor(&ex);
+  ASSERT_TRUE(w.run(10).ok()) << w.status().message;
+  const auto el_body = w.element_body(), cap_body = w.capsule_body();
+  std::vector<double> fx(static_cast<std::size_t>(w.body_count()), 0.0), fy(fx.size(), 0.0);
+  const auto contacts = w.touching_contacts();
+  ASSERT_GT(contacts.size(), 4096u);
+  for (const World::ContactView& c : contacts) {
+    const std::size_t a = el_body[static_cast<std::size_t>(c.element)];
+    const std::size_t b = c.capsule ? cap_body[static_cast<std::size_t>(c.other)] : el_body[static_cast<std::size_t>(c.other)];
+    fx[a] += c.fx, fy[a] += c.fy;
+    fx[b] -= c.fx, fy[b] -= c.fy;
+  }
+  int differ = 0;
+  for (std::size_t b = 0; b < fx.size(); ++b) differ += fx[b] != w.body_fx()[b] || fy[b] != w.body_fy()[b];
+  EXPECT_EQ(differ, 0) << "bodies whose force is not the ordered sum of their contacts'";
 }
 
 // The disk-disk force pass exists twice, scalar and vectorised (compiled for AVX2 and
@@ -516,18 +543,24 @@ TEST(DenseBed, DisksAreSettledAndStayPut) {
   EXPECT_GT(touching, 1.5);  // a contact network (a settled bed of disks: 1.75)
   EXPECT_LT(w.counters().max_overlap_ratio, 1e-3);
   const Placement before = placement(w);
+  w.keep_contact_forces(false);  // as a wheel drive runs
   ASSERT_TRUE(w.run(5000).ok());
   EXPECT_NEAR(static_cast<double>(w.counters().touching) / w.element_count(), touching, 0.02 * touching);
   // In the old bed some disk moved a fifth of the smallest radius every 66 steps (half the
   // skin of the time: it rebuilt every 66 steps). Measured here: 0.18 over the 5,000.
   EXPECT_LT(largest_move(before, w), 0.5) << "of the smallest radius";
   EXPECT_LT(scenes::kinetic_ratio(w), 1e-3);
-  // Issue 2's memory budget, with the contact list and its history: 400 bytes per element.
-  // The old list of a rebuild is released after its history is merged (it held 16 bytes per
-  // contact more). Measured here: 382 (the disk records take 40 bytes more than the three
-  // arrays they replaced, the automatic skin's shorter list saves some of it back).
+  // Issue 9's memory budget, with the contact list and its history: 300 bytes per element.
+  // The old list of a rebuild is released after its history is merged, the cell grid after
+  // the rebuild, and no contact's force is kept: each is added into its bodies as it comes.
+  // Measured here: 280.
   const double bytes = static_cast<double>(w.memory_bytes()) / w.element_count();
-  EXPECT_LT(bytes, 400);
+  EXPECT_LT(bytes, 300);
+  // Kept on request, the contacts' forces come back from the next step.
+  EXPECT_THROW(w.touching_contacts(), std::logic_error);
+  w.keep_contact_forces(true);
+  ASSERT_TRUE(w.run(1).ok());
+  EXPECT_LT(scenes::unbalanced_force_ratio(w), 1e-2);
 }
 
 // The benchmark's clump bed (at_rest): the bed scene's procedure with one 3-disk template,
