@@ -26,6 +26,9 @@ regolith_test(dem_tests
   dem/wheel_test.cpp
 )
 
+# Checkpoints of earlier formats that this build must still read.
+target_compile_definitions(dem_tests PRIVATE REGOLITH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/dem/data")
+
 regolith_test(fitting_tests
   fitting/fit_test.cpp
   fitting/mohr_coulomb_test.cpp

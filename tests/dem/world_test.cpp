@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
@@ -208,6 +209,55 @@ TEST(World, ResumeFromCheckpointGivesTheSameBits) {
   EXPECT_EQ(resumed.state_hash(), straight.state_hash());
   EXPECT_EQ(resumed.time(), straight.time());
   EXPECT_EQ(resumed.energy().dissipated_friction, straight.energy().dissipated_friction);
+}
+
+// 60 disks and a clump dropped into a box, 40,000 steps in: contacts with history.
+World small_heap() {
+  MaterialDef g = scenes::table2_material();
+  MaterialTable m;
+  m.add(g);
+  g.boundary = true;
+  m.add(g);
+  WorldDef def;
+  def.xmin = def.ymin = -0.05;
+  def.xmax = def.ymax = 0.05;
+  World w(def, m);
+  w.add_wall(-0.02, 0, 0.02, 0, 1);
+  w.add_wall(-5.6e-3, 0, -5.6e-3, 0.02, 1);
+  w.add_wall(5.6e-3, 0, 5.6e-3, 0.02, 1);
+  for (int k = 0; k < 60; ++k) {
+    BodyDef d;
+    const double r = (0.4 + 0.05 * (k % 3)) * 1e-3;
+    d.disks.push_back({(k % 10 - 4.5) * 1.1e-3, (k / 10) * 1.1e-3 + 0.6e-3, r, 0});
+    d.vx = 1e-3 * ((k * 7) % 5 - 2);
+    w.add_body(d);
+  }
+  BodyDef clump;
+  clump.disks.push_back({-0.3e-3, 7.4e-3, 0.45e-3, 0});
+  clump.disks.push_back({0.3e-3, 7.42e-3, 0.45e-3, 0});
+  w.add_body(clump);
+  if (!w.run(40000).ok()) throw std::runtime_error(w.status().message);
+  return w;
+}
+
+// A checkpoint of format 2 (written before the gather lists went, with every contact's
+// force) still resumes: to the same bits as the same world stepped here, and with its
+// contacts' forces readable at once.
+TEST(World, CheckpointOfFormat2Resumes) {
+  std::ifstream in(std::string(REGOLITH_TEST_DATA) + "/small_heap_format2.bin", std::ios::binary);
+  ASSERT_TRUE(in) << "tests/dem/data/small_heap_format2.bin";
+  const std::vector<std::uint8_t> old((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  World resumed = World::load(old);
+  World here = small_heap();
+  ASSERT_TRUE(resumed.contact_forces_kept());
+  EXPECT_EQ(resumed.state_hash(), here.state_hash());
+  const auto contacts = resumed.touching_contacts();
+  ASSERT_GT(contacts.size(), 0u);
+  EXPECT_EQ(contacts.size(), here.touching_contacts().size());
+  EXPECT_EQ(contacts.front().fx, here.touching_contacts().front().fx);
+  ASSERT_TRUE(resumed.run(400).ok());
+  ASSERT_TRUE(here.run(400).ok());
+  EXPECT_EQ(resumed.state_hash(), here.state_hash());
 }
 
 TEST(World, CorruptCheckpointIsRefused) {
