@@ -283,10 +283,12 @@ struct DdSums {
   const std::uint32_t* __restrict ca = g.ca + c0;
   const std::uint32_t* __restrict cb = g.cb + c0;
   const std::uint32_t* __restrict ebody = g.ebody;
+  Scatter local = sc;  // in registers: through the reference, every store would reload its pointers
   for (std::size_t q = 0; q < n; ++q) {
     const double* o = run_out + 4 * q;
-    sc.put(c0 + q, ebody[ca[q]], ebody[cb[q]], o[0], o[1], o[2], o[3]);
+    local.put(c0 + q, ebody[ca[q]], ebody[cb[q]], o[0], o[1], o[2], o[3]);
   }
+  sc.next = local.next;
   if (g.out) std::memcpy(g.out + 4 * c0, run_out, n * sizeof(ContactOut));
 }
 
@@ -446,13 +448,11 @@ void World::compute_forces(bool update_history) {
   const bool keep = keep_contact_forces_;
   if (keep) ct_out_.resize(n);
   ContactOut* __restrict out = keep ? ct_out_.data() : nullptr;
-  // Each body's force and torque start from zero; the chunks add their contacts into them.
-  const std::size_t nb = bx_.size();
-  for_chunks(exec(), nb, [this](std::size_t, std::size_t b0, std::size_t b1) {
-    std::fill(bfx_.begin() + b0, bfx_.begin() + b1, 0.0);
-    std::fill(bfy_.begin() + b0, bfy_.begin() + b1, 0.0);
-    std::fill(btq_.begin() + b0, btq_.begin() + b1, 0.0);
-  });
+  // Each body's force and torque start from zero (the step's first pass over the bodies
+  // clears them once it has used them); the chunks add their contacts into them.
+  if (!forces_cleared_)
+    for_chunks(exec(), bx_.size(), [this](std::size_t, std::size_t b0, std::size_t b1) { clear_forces(b0, b1); });
+  forces_cleared_ = false;
   const auto scatter = [this](std::size_t chunk) {
     return Scatter{bfx_.data(), bfy_.data(), btq_.data(), slot_.data(), ct_defer_.data(), defer_base_[chunk]};
   };
@@ -538,32 +538,44 @@ void World::compute_forces(bool update_history) {
       if (keep) ct_out_[c] = {fx, fy, {ta, tb}};
     }
   };
+  // The disk-disk and the disk-capsule chunks run as one set of tasks: only a body's first
+  // chunk adds into it directly, whichever kind that chunk is.
+  const auto both = [&](auto&& dd_chunk_fn, auto&& dc_chunk_fn) {
+    const auto task = [&](std::size_t k) {
+      if (k < chunks_dd) dd_chunk_fn(k, k * kChunk, std::min(n_dd_, (k + 1) * kChunk));
+      else dc_chunk_fn(k - chunks_dd, (k - chunks_dd) * kChunk, std::min(n_cap, (k - chunks_dd + 1) * kChunk));
+    };
+    if (chunks <= 1 || exec().concurrency() == 1) {
+      for (std::size_t k = 0; k < chunks; ++k) task(k);
+    } else {
+      exec().run_tasks(chunks, task);
+    }
+  };
   const DdChunkFn kernel = dd_chunk();
   if (rolling_on_) {
-    for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) { dd.template operator()<true>(k, b, e); });
-    for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<true>(k, b, e); });
+    both([&](std::size_t k, std::size_t b, std::size_t e) { dd.template operator()<true>(k, b, e); },
+         [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<true>(k, b, e); });
   } else if (!kernel) {
-    for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) { dd.template operator()<false>(k, b, e); });
-    for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
+    both([&](std::size_t k, std::size_t b, std::size_t e) { dd.template operator()<false>(k, b, e); },
+         [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
   } else {
     const std::size_t np = pcs.size();
     const DdArgs g{ca, cb, cpair, csm, cspring, reinterpret_cast<double*>(out),
                    pair_soa_.data(), pair_soa_.data() + np, pair_soa_.data() + 2 * np, pair_soa_.data() + 3 * np,
                    pair_soa_.data() + 4 * np, pair_soa_.data() + 5 * np, dt, step_dt,
                    disk_.data(), ebody};
-    for_chunks(exec(), n_dd_, [&](std::size_t k, std::size_t b, std::size_t e) {
-      DdSums s;
-      Scatter sc = scatter(k);
-      kernel(g, b, e, s, sc);
-      Partial a;
-      a.elastic = s.elastic, a.damp = s.damp, a.fric = s.fric, a.max_ratio = s.max_ratio, a.sum_ratio = s.sum_ratio;
-      a.touching = s.touching;
-      acc[k] = a;
-    });
-    for_chunks(exec(), n_cap, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
+    both(
+        [&](std::size_t k, std::size_t b, std::size_t e) {
+          DdSums s;
+          Scatter sc = scatter(k);
+          kernel(g, b, e, s, sc);
+          Partial a;
+          a.elastic = s.elastic, a.damp = s.damp, a.fric = s.fric, a.max_ratio = s.max_ratio, a.sum_ratio = s.sum_ratio;
+          a.touching = s.touching;
+          acc[k] = a;
+        },
+        [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
   }
-
-  add_deferred();
   contact_forces_kept_ = keep;
 
   double elastic = 0, damp = 0, fric = 0, max_ratio = 0, sum_ratio = 0;
@@ -588,7 +600,7 @@ void World::compute_forces(bool update_history) {
   forces_valid_ = true;
 }
 
-void World::add_deferred() {
+void World::add_deferred(std::size_t b0, std::size_t b1) {
   // The slots' terms, each body's in contact order, after what its first chunk added.
   const std::uint32_t* __restrict body = defer_body_.data();
   const std::uint32_t* __restrict begin = defer_begin_.data();
@@ -597,23 +609,27 @@ void World::add_deferred() {
   double* __restrict fx = bfx_.data();
   double* __restrict fy = bfy_.data();
   double* __restrict tq = btq_.data();
-  for_chunks(exec(), defer_body_.size(), [=](std::size_t, std::size_t k0, std::size_t k1) {
-    for (std::size_t k = k0; k < k1; ++k) {
-      const std::uint32_t b = body[k];
-      double x = fx[b], y = fy[b], t = tq[b];
-      for (std::uint32_t r = begin[k]; r < begin[k + 1]; ++r) {
-        const double* q = slot + 3 * std::size_t{slots[r]};
-        x += q[0], y += q[1], t += q[2];
-      }
-      fx[b] = x, fy[b] = y, tq[b] = t;
+  const auto k0 = static_cast<std::size_t>(std::lower_bound(defer_body_.begin(), defer_body_.end(), b0) - defer_body_.begin());
+  for (std::size_t k = k0; k < defer_body_.size() && body[k] < b1; ++k) {
+    const std::uint32_t b = body[k];
+    double x = fx[b], y = fy[b], t = tq[b];
+    for (std::uint32_t r = begin[k]; r < begin[k + 1]; ++r) {
+      const double* q = slot + 3 * std::size_t{slots[r]};
+      x += q[0], y += q[1], t += q[2];
     }
-  });
+    fx[b] = x, fy[b] = y, tq[b] = t;
+  }
 }
 
-void World::second_half_kicks() {
+void World::finish_forces(bool kick) {
+  // Each chunk of bodies takes its held-back terms, then (with kick) its second half-kick
+  // while its bodies are in cache.
   const std::size_t nb = bx_.size();
   partial_.resize(std::max(partial_.size(), chunk_count(nb)));
-  for_chunks(exec(), nb, [this](std::size_t chunk, std::size_t b0, std::size_t b1) { kick_second_half(chunk, b0, b1); });
+  for_chunks(exec(), nb, [this, kick](std::size_t chunk, std::size_t b0, std::size_t b1) {
+    add_deferred(b0, b1);
+    if (kick) kick_second_half(chunk, b0, b1);
+  });
 }
 
 std::vector<World::ContactView> World::touching_contacts() const {

@@ -269,7 +269,7 @@ void World::bond_forces() {
 // The bonded bodies' share of a step: half a kick of their slow forces (contacts, gravity,
 // body forces) as in velocity Verlet, then substeps of velocity Verlet under the bond
 // forces alone that carry them through the whole step; the second slow half-kick comes with
-// everyone else's in second_half_kicks(). In body order on the calling thread, so any thread count
+// everyone else's in finish_forces(). In body order on the calling thread, so any thread count
 // gives the same bits.
 void World::step_bonded(double& fixed_work) {
   const double h = 0.5 * dt_, gx = def_.gx, gy = def_.gy;
@@ -657,6 +657,7 @@ void World::prepare() {
     if (!bond_a_.empty()) bond_forces();
     write_body_fields();  // velocities may have been set since the elements were placed
     compute_forces(false);
+    finish_forces(false);
     rebase_energy(before);
   }
   prepared_ = true;
@@ -733,7 +734,7 @@ Status World::step() {
   }
   if (need_rebuild_ || std::sqrt(disp2) + growth_ > 0.5 * skin_) rebuild();
   compute_forces(true);
-  second_half_kicks();
+  finish_forces(true);
   reduce_second_half(work, ok);
   energy_.work_input += work;
   time_ += dt_;
@@ -787,7 +788,9 @@ void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
     partial_[chunk].work = s.work;
     partial_[chunk].finite = s.finite;
     place_elements(chunk, b0, b1);  // while the bodies are in cache
+    clear_forces(b0, b1);  // used: the force pass adds the next ones into them
   });
+  forces_cleared_ = true;
   for (std::size_t c = 0; c < chunk_count(nb); ++c) {
     fixed_work += partial_[c].work;
     finite_ok &= partial_[c].finite;

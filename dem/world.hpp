@@ -3,6 +3,7 @@
 // flat arrays only and reports guard trips through Status, never by throwing.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -302,8 +303,13 @@ class World {
   void rebuild();
   void compute_forces(bool update_history);
   void index_scatter();
-  void add_deferred();
-  void second_half_kicks();
+  void add_deferred(std::size_t b0, std::size_t b1);  // the slots of bodies [b0, b1)
+  void finish_forces(bool kick);  // every body's slots, then (with kick) the second half-kick
+  void clear_forces(std::size_t b0, std::size_t b1) {
+    std::fill(bfx_.begin() + static_cast<std::ptrdiff_t>(b0), bfx_.begin() + static_cast<std::ptrdiff_t>(b1), 0.0);
+    std::fill(bfy_.begin() + static_cast<std::ptrdiff_t>(b0), bfy_.begin() + static_cast<std::ptrdiff_t>(b1), 0.0);
+    std::fill(btq_.begin() + static_cast<std::ptrdiff_t>(b0), btq_.begin() + static_cast<std::ptrdiff_t>(b1), 0.0);
+  }
   void kick_second_half(std::size_t chunk, std::size_t b0, std::size_t b1);
   void reduce_second_half(double& fixed_work, bool& finite);
   void rebase_energy(double before);
@@ -418,6 +424,7 @@ class World {
   bool rolling_on_ = false;
   bool keep_contact_forces_ = true;
   bool contact_forces_kept_ = false;  // ct_out_ holds the last force evaluation's
+  bool forces_cleared_ = false;  // the first half-kick zeroed bfx_, bfy_, btq_ after using them
   double dt_ = 0, dt_crit_ = 0, skin_ = 0;  // skin_: the one the contact list was built with
   double growth_ = 0;  // largest radius growth since the last rebuild, m
   double time_ = 0;
