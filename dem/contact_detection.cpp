@@ -105,12 +105,13 @@ void World::rebuild() {
     const int cy = static_cast<int>(cell / static_cast<std::uint32_t>(nx_));
     const double xi = disk[i].x, yi = disk[i].y, ri = disk[i].r + skin_;
     const std::uint32_t bi = ex_body_[i];
+    const bool frozen_i = bfix_[bi] & kFrozen;  // two frozen bodies make no contact
     for (int y = std::max(0, cy - 1); y <= std::min(ny_ - 1, cy + 1); ++y)
       for (int x = std::max(0, cx - 1); x <= std::min(nx_ - 1, cx + 1); ++x) {
         const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x);
         for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
           const std::uint32_t j = cell_items_[k];
-          if (j <= i || ex_body_[j] == bi || bonded(bi, ex_body_[j])) continue;
+          if (j <= i || ex_body_[j] == bi || (frozen_i && (bfix_[ex_body_[j]] & kFrozen)) || bonded(bi, ex_body_[j])) continue;
           const double dx = disk[j].x - xi, dy = disk[j].y - yi, reach = ri + disk[j].r;
           if (dx * dx + dy * dy < reach * reach) emit(j);
         }
@@ -148,6 +149,7 @@ void World::rebuild() {
         for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
           const std::uint32_t e = cell_items_[q];
           if (ex_body_[e] == cp_body_[k] || bonded(ex_body_[e], cp_body_[k])) continue;
+          if ((bfix_[ex_body_[e]] & kFrozen) && (bfix_[cp_body_[k]] & kFrozen)) continue;
           const double lim = disk[e].r + cp_r_[k] + skin_;
           if (segment_dist2(disk[e].x, disk[e].y, cp_ax_[k], cp_ay_[k], cp_bx_[k], cp_by_[k]) < lim * lim)
             caps.push_back({e, static_cast<std::uint32_t>(k)});

@@ -408,6 +408,29 @@ void World::set_fix(int body, std::uint8_t fix) {
   prepared_ = false;     // and so may the critical step
 }
 
+void World::freeze(std::span<const int> bodies) { set_frozen(bodies, true); }
+void World::thaw(std::span<const int> bodies) { set_frozen(bodies, false); }
+
+void World::set_frozen(std::span<const int> bodies, bool frozen) {
+  if (bodies.empty()) return;
+  for (int body : bodies) {
+    check_body(body, body_count());
+    const auto b = static_cast<std::size_t>(body);
+    if (!frozen && !(bfix_[b] & kFrozen)) bad("thaw: body " + std::to_string(body) + " is not frozen");
+    if (!frozen && !(bm_[b] > 0 && bi_[b] > 0)) bad("thaw: body " + std::to_string(body) + " has no mass or inertia to move with");
+  }
+  const double before = mechanical_energy_now();
+  for (int body : bodies) {
+    const auto b = static_cast<std::size_t>(body);
+    bfix_[b] = frozen ? static_cast<std::uint8_t>(kFixAll | kNoGravity | kFrozen) : std::uint8_t{0};
+    bvx_[b] = bvy_[b] = bw_[b] = 0;
+  }
+  rebase_energy(before);
+  need_rebuild_ = true;   // pairs of frozen bodies leave the list, or come back to it
+  forces_valid_ = false;  // and with them their forces, before the next kick
+  prepared_ = false;
+}
+
 void World::set_body_force(int body, double fx, double fy) {
   check_body(body, body_count());
   if (!finite(fx) || !finite(fy)) bad("set_body_force: force is not finite");
@@ -583,7 +606,8 @@ double World::critical_step() const {
     }
   double crit = std::numeric_limits<double>::infinity();
   for (std::size_t b = 0; b < bx_.size(); ++b) {
-    const std::uint8_t f = bfix_[b];
+    std::uint8_t f = bfix_[b];
+    if ((f & kFrozen) && bm_[b] > 0 && bi_[b] > 0) f = 0;  // a frozen body may thaw: it keeps its say
     if ((f & kFixAll) == kFixAll) continue;
     double k = 0, ks = 0, lever = 0, zeta = 0;
     for (std::uint32_t e = belem_[b]; e < belem_[b + 1]; ++e) {

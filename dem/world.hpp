@@ -89,8 +89,9 @@ struct WorldDef {
   double bond_safety = 0.3;
 };
 
-// Velocity axes a body can have prescribed instead of integrated.
-enum Fix : std::uint8_t { kFixVx = 1, kFixVy = 2, kFixOmega = 4, kFixAll = 7, kNoGravity = 8 };
+// Velocity axes a body can have prescribed instead of integrated. kFrozen marks a body held by
+// World::freeze (with every axis fixed and no gravity): see there.
+enum Fix : std::uint8_t { kFixVx = 1, kFixVy = 2, kFixOmega = 4, kFixAll = 7, kNoGravity = 8, kFrozen = 16 };
 
 struct DiskDef {
   double x = 0, y = 0;  // centre in world coordinates at creation, m
@@ -173,6 +174,15 @@ class World {
   // Control between steps.
   void set_velocity(int body, double vx, double vy, double omega);
   void set_fix(int body, std::uint8_t fix);
+  // Far-field freezing. A frozen body is held at rest where it is (every axis fixed, no
+  // gravity), and its contacts with other frozen bodies are neither listed nor evaluated:
+  // they cost nothing. Its contacts with bodies that move act as any fixed body's do, with
+  // the frozen side counted infinitely heavy in the dashpots. Thawing frees the body (fix 0,
+  // at rest); its contacts with frozen bodies come back without their tangential history.
+  // The critical step counts frozen bodies as free, so neither changes the step. The energy
+  // balance is rebased over both (the kinetic energy taken, the frozen contacts' springs).
+  void freeze(std::span<const int> bodies);
+  void thaw(std::span<const int> bodies);  // each must be frozen
   void set_body_force(int body, double fx, double fy);
   // All bodies at once (one value per body, N/m): one energy rebase instead of one per body.
   void set_body_forces(std::span<const double> fx, std::span<const double> fy);
@@ -328,6 +338,7 @@ class World {
   }
   void bond_forces();
   void step_bonded(double& fixed_work);
+  void set_frozen(std::span<const int> bodies, bool frozen);
 
   WorldDef def_;
   MaterialTable materials_;

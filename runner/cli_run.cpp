@@ -143,6 +143,7 @@ db::ResultRow result_row(const dem::scenes::WheelResult& r, const WheelSetup& se
                      {"overlap_mean_ratio", r.overlap_mean},
                      {"overlap_max_ratio", r.overlap_max},
                      {"memory_bytes", static_cast<double>(r.memory_bytes)},
+                     {"frozen_share", r.frozen_share},
                      {"charge_ratio_estimate", setup.charge_ratio_estimate},
                      {"electrostatics_skipped", setup.electrostatics_skipped ? 1.0 : 0.0},
                      {"gravity_m_s2", r.gravity},

@@ -133,6 +133,7 @@ void run_wheel(WheelCommand c, const CLI::App& cmd) {
       .field("inertial_number", r.inertial_number)
       .field("overlap_mean_ratio", r.overlap_mean)
       .field("overlap_max_ratio", r.overlap_max)
+      .field("frozen_share", r.frozen_share)
       .field("bed_key", bed.key)
       .field("bed_from_cache", from_cache)
       .field("bed_length_m", bs.length)
@@ -220,6 +221,10 @@ void add_wheel_command(CLI::App& app) {
                   "quasi-static (the inertial number is printed)")
       ->capture_default_str();
   cmd->add_option("--skin", c->in.skin, "Verlet skin of the contact search, m (0 = chosen at each neighbour rebuild from the fastest element's speed, 0.05-0.4 x the smallest radius)")
+      ->capture_default_str();
+  cmd->add_option("--freeze-radius", c->in.test.freeze_radius,
+                  "far-field freezing while driving, in outer wheel radii (0 = off, else 1.5-100): settled grains\n"
+                  "farther than this from the wheel's centre are held still and their mutual contacts skipped")
       ->capture_default_str();
   cmd->add_option("--window", c->in.test.window, "average over this last fraction of the drive")->capture_default_str();
   cmd->add_option("--lower-speed", c->in.test.lower_speed,

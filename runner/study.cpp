@@ -211,6 +211,11 @@ std::vector<ParamDef> make_defs() {
                                 "Verlet skin of the contact search; 0 = chosen at each neighbour rebuild from the fastest element's speed (0.05-0.4 x the smallest radius)",
                                 [](W& w) -> double& { return w.skin; }),
                          0.0));
+  d.push_back(neutral_at(number("run", "freeze_radius", "outer wheel radii", 0, false, 100, false,
+                                "far-field freezing while driving: settled grains farther than this from the wheel's centre "
+                                "are held still and their contacts with each other skipped; 0 = off, else at least 1.5",
+                                [](W& w) -> double& { return w.test.freeze_radius; }),
+                         0.0));
   d.push_back(integer("run", "series_points", 2, 1e6, "length of the stored time series",
                       [](W& w) -> int& { return w.test.series_points; }));
   d.push_back(list("run", "snapshots", Kind::numbers, "particle snapshots at these fractions of the drive (0-1)",

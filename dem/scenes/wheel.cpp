@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -120,6 +121,8 @@ void validate(const WheelTestSpec& s) {
   need(std::isfinite(s.density_scale) && s.density_scale >= 1 && s.density_scale <= 1e4,
        "density_scale = " + num(s.density_scale) + " must be within 1-1e4 (1 = the real density)");
   need(std::isfinite(s.skin) && s.skin >= 0, "skin = " + num(s.skin) + " m must be >= 0 (0 = chosen at each neighbour rebuild)");
+  need(s.freeze_radius == 0 || (s.freeze_radius >= 1.5 && s.freeze_radius <= 100),
+       "freeze_radius = " + num(s.freeze_radius) + " must be 0 (off) or within 1.5-100 outer wheel radii");
   need(pos(s.travel), "travel = " + num(s.travel) + " m must be > 0");
   need(s.window > 0 && s.window <= 1, "window = " + num(s.window) + " must be within (0, 1]");
   need(pos(s.lower_speed), "lower_speed = " + num(s.lower_speed) + " m/s must be > 0");
@@ -200,8 +203,9 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const Bed& bed, const BedSpec& b
 
 namespace {
 constexpr char kWheelMagic[8] = {'R', 'G', 'L', 'W', 'H', 'E', 'E', 'L'};
-// 2: snapshots hold bodies and contact pairs, 3: the drive's energy budget, 4: the knob checks
-constexpr std::uint32_t kWheelFormat = 4;
+// 2: snapshots hold bodies and contact pairs, 3: the drive's energy budget, 4: the knob checks,
+// 5: the far-field freezing's tally (format 4 is still read: it froze nothing)
+constexpr std::uint32_t kWheelFormat = 5;
 }  // namespace
 
 std::vector<std::uint8_t> WheelTest::save() const {
@@ -231,6 +235,8 @@ std::vector<std::uint8_t> WheelTest::save() const {
     for (const auto* v : {&sn.x, &sn.y, &sn.r, &sn.vx, &sn.vy, &sn.cx, &sn.cy, &sn.cfx, &sn.cfy}) w.vec(*v);
     for (const auto* v : {&sn.body, &sn.ca, &sn.cb}) w.vec(*v);
   }
+  w.pod(frozen_sum_);
+  w.pod(frozen_rounds_);
   return std::move(w.out);
 }
 
@@ -240,7 +246,7 @@ World world_of_checkpoint(std::span<const std::uint8_t> bytes) {
   r.need(8);
   if (std::memcmp(bytes.data(), kWheelMagic, 8) != 0) ByteReader::fail("not a wheel-test checkpoint");
   r.at = 8;
-  if (const auto f = r.pod<std::uint32_t>(); f != kWheelFormat) ByteReader::fail("wheel-test format " + std::to_string(f));
+  if (const auto f = r.pod<std::uint32_t>(); f != kWheelFormat && f != 4) ByteReader::fail("wheel-test format " + std::to_string(f));
   std::vector<std::uint8_t> world;
   r.vec(world);
   return World::load(world);
@@ -281,6 +287,12 @@ WheelTest::WheelTest(const WheelTestSpec& spec, const BedSpec& bed_spec, std::sp
     for (double* v : {&sn.t, &sn.wheel_x, &sn.wheel_y, &sn.wheel_angle}) *v = r.pod<double>();
     for (auto* v : {&sn.x, &sn.y, &sn.r, &sn.vx, &sn.vy, &sn.cx, &sn.cy, &sn.cfx, &sn.cfy}) r.vec(*v);
     for (auto* v : {&sn.body, &sn.ca, &sn.cb}) r.vec(*v);
+  }
+  std::uint32_t format = 0;
+  std::memcpy(&format, checkpoint.data() + 8, sizeof format);
+  if (format >= 5) {
+    frozen_sum_ = r.pod<double>();
+    frozen_rounds_ = r.pod<std::int64_t>();
   }
   if (r.at != checkpoint.size()) ByteReader::fail("trailing bytes after the wheel test");
   if (bed_spec.charge.enabled() && bed_spec.charge.coulomb)
@@ -398,6 +410,7 @@ void WheelTest::finish() {
   result_.t_over_wr = result_.torque.mean / (result_.load * rim_radius_);
   result_.drive_steps = drive_steps_;
   result_.memory_bytes = static_cast<std::int64_t>(world_.memory_bytes());
+  result_.frozen_share = frozen_rounds_ > 0 ? frozen_sum_ / static_cast<double>(frozen_rounds_) : 0.0;
   double ov = 0;
   for (double v : w_ov_) ov += v;
   result_.overlap_mean = w_ov_.empty() ? 0.0 : ov / static_cast<double>(w_ov_.size());
@@ -417,6 +430,34 @@ void WheelTest::finish() {
   phase_ = WheelPhase::done;
 }
 
+void WheelTest::freeze_far_field() {
+  const auto b = static_cast<std::size_t>(wheel_);
+  const double wx = world_.body_x()[b], wy = world_.body_y()[b];
+  const double r_out = spec_.wheel.outer_radius();
+  const double thaw_within = spec_.freeze_radius * r_out, freeze_beyond = thaw_within + 0.1 * r_out;
+  const double still = 0.01 * result_.rim_speed;
+  const auto x = world_.body_x(), y = world_.body_y(), vx = world_.body_vx(), vy = world_.body_vy(), w = world_.body_omega();
+  std::vector<int> freeze, thaw;
+  for (int k = 0; k < Bed::kFirstGrain; ++k)  // the bin's walls: frozen grains need no contact with them
+    if (!(world_.body_fix(k) & kFrozen)) freeze.push_back(k);
+  int frozen = 0;
+  for (int k = Bed::kFirstGrain; k < wheel_; ++k) {
+    const auto q = static_cast<std::size_t>(k);
+    const double d = std::hypot(x[q] - wx, y[q] - wy);
+    if (world_.body_fix(k) & kFrozen) {
+      if (d < thaw_within) thaw.push_back(k);
+      else ++frozen;
+    } else if (d > freeze_beyond && std::hypot(vx[q], vy[q]) + std::fabs(w[q]) * grain_d50_ < still) {
+      freeze.push_back(k);
+      ++frozen;
+    }
+  }
+  world_.thaw(thaw);
+  world_.freeze(freeze);
+  frozen_sum_ += static_cast<double>(frozen) / std::max(1, wheel_ - Bed::kFirstGrain);
+  ++frozen_rounds_;
+}
+
 bool WheelTest::contacts_read_after(std::int64_t step) const {
   const bool series = step % series_every_ == 0 || step >= drive_steps_;
   const bool snapshot = next_snapshot_ < spec_.snapshots.size() &&
@@ -434,6 +475,7 @@ bool WheelTest::advance(std::int64_t max_steps) {
       ++next_snapshot_;
     }
     if (charge_ && world_.counters().steps % kChargeUpdate == 0) charge_->apply(world_);
+    if (phase_ == WheelPhase::drive && spec_.freeze_radius > 0 && step_in_phase_ % kFreezeEvery == 0) freeze_far_field();
     // While driving, the contacts' forces are kept only for the steps whose contacts are read
     // (the series' Eq. 10 cross-check and the snapshots): about 70 bytes per element and a
     // stream of stores every step otherwise.

@@ -62,12 +62,19 @@ struct WheelTestSpec {
   // WheelResult::inertial_number says how far from it.
   double density_scale = 1.0;
   double skin = 0.0;              // Verlet skin of the test, m (0 = chosen at each rebuild: World::automatic_skin)
+  // Far-field freezing while driving (0 = off): every kFreezeEvery steps, grains farther than
+  // this many outer wheel radii from the wheel's centre (and 0.1 more: hysteresis) that move
+  // slower than 1 % of the rim speed are frozen (World::freeze), and frozen grains nearer
+  // than it are thawed. Pairs of frozen grains cost nothing. At least 1.5.
+  double freeze_radius = 0.0;
   int series_points = 400;        // downsampled time series length
   std::vector<double> snapshots{0.0, 0.5, 1.0};  // fractions of the drive phase
 };
 
 // Throws std::invalid_argument naming the field.
 void validate(const WheelTestSpec& s);
+
+inline constexpr int kFreezeEvery = 2000;  // drive steps between far-field freezing rounds
 
 // The bin length the test needs: the wheel's centre starts one outer diameter from the left
 // wall, travels at most `travel` forward (free rolling; (1 - i) travel when braked, i < 0),
@@ -120,6 +127,7 @@ struct WheelResult {
   // overlap over the smaller radius, stiff enough below kOverlapLimit.
   double inertial_number = 0, overlap_mean = 0, overlap_max = 0;  // -, -, -
   std::int64_t memory_bytes = 0;    // the world's arrays at the end of the test
+  double frozen_share = 0;          // mean share of the grains frozen over the drive (freeze_radius)
   std::int64_t resettle_steps = 0, lower_steps = 0, sink_steps = 0, drive_steps = 0;
   double gravity = 0;               // of the soil during the test, m/s^2
   double dt = 0;
@@ -175,6 +183,9 @@ class WheelTest {
   void start_drive();
   void take_snapshot();
   bool contacts_read_after(std::int64_t step) const;  // a drive step whose contacts are read
+  void freeze_far_field();
+  double frozen_sum_ = 0;  // the frozen share of the grains, summed over the freezing rounds
+  std::int64_t frozen_rounds_ = 0;
   void finish();
 
   WheelTestSpec spec_;

@@ -111,6 +111,32 @@ TEST(Wheel, CheckpointResumesToTheSameBits) {
   EXPECT_THROW(WheelTest(t, small_bed(9.81), bytes, &one), std::runtime_error);
 }
 
+// Far-field freezing: the grains away from the wheel are frozen while it drives, the energy
+// books still close, and a run stopped mid-drive and resumed on another thread count gives the
+// uninterrupted run's figures bit for bit (the frozen grains are part of the saved world).
+TEST(Wheel, FarFieldFreezingKeepsTheBooksAndResumesToTheSameBits) {
+  WheelTestSpec t = small_test(0.3);
+  t.travel = 0.02;
+  t.freeze_radius = 1.5;
+  const WheelResult whole = run(t, 9.81);
+  EXPECT_GT(whole.frozen_share, 0.2);  // measured: 0.46
+  EXPECT_LT(std::fabs(whole.drive_energy_balance), 0.05);
+  runner::TbbExecutor one(1), two(2);
+  auto test = std::make_unique<WheelTest>(t, bed_at(9.81), small_bed(9.81), &two);
+  while (test->phase() != WheelPhase::drive) test->advance(100);
+  test->advance(static_cast<std::int64_t>(0.5 * whole.drive_steps) + 7);  // between two freezing rounds
+  const std::vector<std::uint8_t> bytes = test->save();
+  test = std::make_unique<WheelTest>(t, small_bed(9.81), bytes, &one);
+  while (!test->advance(1000)) {
+  }
+  const WheelResult& r = test->result();
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drawbar_pull.mean), std::bit_cast<std::uint64_t>(whole.drawbar_pull.mean));
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.frozen_share), std::bit_cast<std::uint64_t>(whole.frozen_share));
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drive_energy_balance), std::bit_cast<std::uint64_t>(whole.drive_energy_balance));
+  t.freeze_radius = 1.2;
+  EXPECT_THROW(validate(t), std::invalid_argument);
+}
+
 // One wheel sunk at rest serves every slip: held there, saved, restored with another slip's
 // spec (and another series length) and driven, it gives that slip's uninterrupted run bit for bit.
 TEST(Wheel, AWheelAtRestStartsAnySlipsDriveToTheSameBits) {

@@ -277,6 +277,54 @@ World one_disk_on_floor(const WorldDef& def) {
   return w;
 }
 
+// Far-field freezing on a column of five equal disks resting on a floor. With the floor and
+// the two lowest disks frozen, the three above rest on the frozen second as on a wall: at rest
+// it carries their weight, 3 m g, exactly (statics). The frozen pair of disks and the floor
+// leave the contact list, nothing frozen moves by a bit, and the step stays what it was.
+// Thawed, the disks take their contacts back and the floor carries all five, 5 m g.
+TEST(World, FrozenBodiesHoldStillAndCarryWhatRestsOnThem) {
+  WorldDef def;
+  def.xmin = def.ymin = -0.02;
+  def.xmax = def.ymax = 0.02;
+  World w(def, grain_and_wall());
+  const int floor = w.add_wall(-0.005, 0, 0.005, 0, 1);
+  const double r = 0.5e-3;
+  std::vector<int> disks;
+  for (int k = 0; k < 5; ++k) {
+    BodyDef d;
+    d.disks.push_back({0, r + 2 * r * k, r, 0});
+    disks.push_back(w.add_body(d));
+  }
+  ASSERT_TRUE(w.run(40000).ok()) << w.status().message;
+  const double m = w.body_mass()[static_cast<std::size_t>(disks[0])], g = 9.81;
+  EXPECT_NEAR(w.body_fy()[static_cast<std::size_t>(floor)], -5 * m * g, 1e-3 * 5 * m * g);
+  const double dt = w.dt();
+  const auto pairs_before = w.neighbour_pairs().size();
+  const std::vector<int> frozen = {floor, disks[0], disks[1]};
+  w.freeze(frozen);
+  const double x1 = w.body_x()[1], y1 = w.body_y()[1], y2 = w.body_y()[2];
+  ASSERT_TRUE(w.run(20000).ok()) << w.status().message;
+  EXPECT_EQ(w.dt(), dt);
+  EXPECT_EQ(w.body_x()[1], x1);
+  EXPECT_EQ(w.body_y()[1], y1);
+  EXPECT_EQ(w.body_y()[2], y2);
+  EXPECT_EQ(w.neighbour_pairs().size(), pairs_before - 1);  // disks 0 and 1 are no pair now
+  EXPECT_NEAR(w.body_fy()[static_cast<std::size_t>(disks[1])], -3 * m * g, 1e-3 * 3 * m * g);
+  EXPECT_EQ(w.body_fy()[static_cast<std::size_t>(disks[0])], 0.0);  // only frozen neighbours
+  try {
+    w.thaw(std::vector<int>{disks[2]});
+    FAIL() << "a body that is not frozen was thawed";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("body 3 is not frozen"), std::string::npos) << e.what();
+  }
+  w.thaw(std::vector<int>{disks[0], disks[1]});
+  ASSERT_TRUE(w.run(40000).ok()) << w.status().message;
+  EXPECT_EQ(w.dt(), dt);
+  EXPECT_EQ(w.neighbour_pairs().size(), pairs_before);
+  EXPECT_NEAR(w.body_fy()[static_cast<std::size_t>(floor)], -5 * m * g, 1e-3 * 5 * m * g);
+  EXPECT_LT(w.energy_residual(), 1e-3 * 5 * m * g * 10 * r);  // the books close over both
+}
+
 TEST(World, StepAboveTheCriticalOneIsRefusedWithBothNumbers) {
   WorldDef def;
   def.xmin = def.ymin = -0.02;
