@@ -213,15 +213,10 @@ TEST(World, ResumeFromCheckpointGivesTheSameBits) {
 
 // 60 disks and a clump dropped into a box, 40,000 steps in: contacts with history.
 World small_heap() {
-  MaterialDef g = scenes::table2_material();
-  MaterialTable m;
-  m.add(g);
-  g.boundary = true;
-  m.add(g);
   WorldDef def;
   def.xmin = def.ymin = -0.05;
   def.xmax = def.ymax = 0.05;
-  World w(def, m);
+  World w(def, grain_and_wall());  // Table 2 grains and walls, as the file's writer had them
   w.add_wall(-0.02, 0, 0.02, 0, 1);
   w.add_wall(-5.6e-3, 0, -5.6e-3, 0.02, 1);
   w.add_wall(5.6e-3, 0, 5.6e-3, 0.02, 1);
