@@ -72,6 +72,7 @@ std::vector<Column> result_columns() {
       {"overlap_mean_ratio", "REAL", "mean contact overlap / smaller radius over the window (stiff enough below 0.01)", 6},
       {"overlap_max_ratio", "REAL", "largest contact overlap / smaller radius during the drive", 6},
       {"memory_bytes", "INTEGER", "the engine's arrays at the end of the job, bytes", 6},
+      {"frozen_share", "REAL", "mean share of the grains frozen over the drive (freeze_radius; 0 when off)", 9},
       {"charge_ratio_estimate", "REAL", "largest electrostatic / gravitational force on a grain, estimated before the run", 6},
       {"electrostatics_skipped", "INTEGER", "1 when that estimate was below charge_skip_ratio and the job ran without charges", 6},
       {"gravity_m_s2", "REAL", "gravity of the soil during the test"},

@@ -18,8 +18,8 @@
 namespace db {
 
 // 2: fits, 3: surrogates, 4: snapshot bodies and contact pairs, 5: energy budget, 6: knob checks and memory,
-// 7: biaxial tests, 8: cluster exports and shard merges
-inline constexpr int kSchemaVersion = 8;
+// 7: biaxial tests, 8: cluster exports and shard merges, 9: the far-field frozen share
+inline constexpr int kSchemaVersion = 9;
 
 // The documented schema: every table and column with its meaning (`regolith query --schema`).
 std::string schema_reference();

@@ -115,7 +115,8 @@ std::vector<std::uint8_t> World::save() const {
     w.vec(v);
   }
   REGOLITH_WORLD_STATE(X)
-  w.vec(contact_forces_kept_ ? ct_out_ : std::vector<ContactOut>{});
+  static const std::vector<ContactOut> kNone;
+  w.vec(contact_forces_kept_ ? ct_out_ : kNone);
   REGOLITH_WORLD_STATE_BONDS(X)
 #undef X
   w.pod<std::uint64_t>(servos_.size());

@@ -306,6 +306,7 @@ std::vector<std::pair<int, int>> World::brute_force_pairs() const {
   for (std::size_t i = 0; i < ne; ++i)
     for (std::size_t j = i + 1; j < ne; ++j) {
       if (ex_body_[i] == ex_body_[j] || bonded(ex_body_[i], ex_body_[j])) continue;
+      if ((bfix_[ex_body_[i]] & kFrozen) && (bfix_[ex_body_[j]] & kFrozen)) continue;
       const DiskRecord &a = disk_[i], &b = disk_[j];
       const double dx = b.x - a.x, dy = b.y - a.y, reach = a.r + b.r + skin_;
       if (dx * dx + dy * dy < reach * reach) out.push_back({static_cast<int>(i), static_cast<int>(j)});

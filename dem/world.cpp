@@ -324,6 +324,7 @@ void check_body(int b, int n) {
 
 void World::set_velocity(int body, double vx, double vy, double omega) {
   check_body(body, body_count());
+  not_frozen(body, "set_velocity");
   if (!finite(vx) || !finite(vy) || !finite(omega)) bad("set_velocity: velocity is not finite");
   const auto b = static_cast<std::size_t>(body);
   // Prescribed axes hold no kinetic energy in the balance (their work is booked as input):
@@ -398,6 +399,8 @@ void World::set_body_forces(std::span<const double> fx, std::span<const double> 
 
 void World::set_fix(int body, std::uint8_t fix) {
   check_body(body, body_count());
+  not_frozen(body, "set_fix");
+  if (fix & kFrozen) bad("set_fix: kFrozen is set by freeze(), which also takes the body's contacts out");
   const auto b = static_cast<std::size_t>(body);
   if ((fix & kFixAll) != kFixAll && !(bm_[b] > 0)) bad("body " + std::to_string(body) + " has no mass: it cannot be freed");
   if ((fix & kFixOmega) == 0 && !(bi_[b] > 0)) bad("body " + std::to_string(body) + " has no inertia: rotation stays fixed");
@@ -406,6 +409,12 @@ void World::set_fix(int body, std::uint8_t fix) {
   rebase_energy(before);
   need_rebuild_ = true;  // effective masses of its contacts change
   prepared_ = false;     // and so may the critical step
+}
+
+void World::not_frozen(int body, const char* what) const {
+  // A frozen body moving would pass through the frozen bodies it has no contacts with.
+  if (bfix_[static_cast<std::size_t>(body)] & kFrozen)
+    bad(std::string(what) + ": body " + std::to_string(body) + " is frozen (thaw it first)");
 }
 
 void World::freeze(std::span<const int> bodies) { set_frozen(bodies, true); }
@@ -443,6 +452,7 @@ void World::set_body_force(int body, double fx, double fy) {
 
 void World::set_servo(int body, const ServoDef& s) {
   check_body(body, body_count());
+  not_frozen(body, "set_servo");
   const auto b = static_cast<std::size_t>(body);
   const std::uint8_t need = s.axis == 0 ? kFixVx : kFixVy;
   if (s.axis != 0 && s.axis != 1) bad("servo axis " + std::to_string(s.axis) + " must be 0 (x) or 1 (y)");

@@ -181,6 +181,7 @@ class World {
   // at rest); its contacts with frozen bodies come back without their tangential history.
   // The critical step counts frozen bodies as free, so neither changes the step. The energy
   // balance is rebased over both (the kinetic energy taken, the frozen contacts' springs).
+  // A frozen body refuses set_velocity, set_fix and set_servo until it is thawed.
   void freeze(std::span<const int> bodies);
   void thaw(std::span<const int> bodies);  // each must be frozen
   void set_body_force(int body, double fx, double fy);
@@ -339,6 +340,7 @@ class World {
   void bond_forces();
   void step_bonded(double& fixed_work);
   void set_frozen(std::span<const int> bodies, bool frozen);
+  void not_frozen(int body, const char* what) const;  // throws for a frozen body
 
   WorldDef def_;
   MaterialTable materials_;

@@ -297,6 +297,8 @@ TEST(World, FrozenBodiesHoldStillAndCarryWhatRestsOnThem) {
   const auto pairs_before = w.neighbour_pairs().size();
   const std::vector<int> frozen = {floor, disks[0], disks[1]};
   w.freeze(frozen);
+  EXPECT_THROW(w.set_velocity(disks[0], 0, 1, 0), std::invalid_argument);  // it would pass through disk 1
+  EXPECT_THROW(w.set_fix(disks[0], 0), std::invalid_argument);
   const double x1 = w.body_x()[1], y1 = w.body_y()[1], y2 = w.body_y()[2];
   ASSERT_TRUE(w.run(20000).ok()) << w.status().message;
   EXPECT_EQ(w.dt(), dt);
