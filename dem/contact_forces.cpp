@@ -632,6 +632,14 @@ void World::finish_forces(bool kick) {
   });
 }
 
+void World::keep_contact_forces(bool on) {
+  keep_contact_forces_ = on;
+  if (!on && !ct_out_.empty()) {
+    std::vector<ContactOut>().swap(ct_out_);
+    contact_forces_kept_ = false;
+  }
+}
+
 std::vector<World::ContactView> World::touching_contacts() const {
   if (!contact_forces_kept_)
     throw std::logic_error(keep_contact_forces_ ? "touching_contacts: no force evaluation since the contact list was built; step first"

@@ -286,9 +286,10 @@ class World {
   std::vector<ContactView> touching_contacts() const;
   // Whether the force pass keeps each contact's force for touching_contacts(): 32 bytes per
   // contact, about 70 per element of a dense bed, and a stream of stores every step. Off, the
-  // pass adds each contact into its bodies and keeps nothing. Switching it on takes effect
-  // from the next force evaluation (the next step); it is not part of the saved state.
-  void keep_contact_forces(bool on) { keep_contact_forces_ = on; }
+  // pass adds each contact into its bodies and keeps nothing, and the records go at once.
+  // Switching it on takes effect from the next force evaluation (the next step); the switch
+  // is not part of the saved state (the records are, while kept).
+  void keep_contact_forces(bool on);
   bool contact_forces_kept() const { return contact_forces_kept_; }
   // Every candidate pair of the neighbour list (touching or not), as (element, element).
   std::vector<std::pair<int, int>> neighbour_pairs() const;

@@ -118,21 +118,23 @@ TEST(Wheel, FarFieldFreezingKeepsTheBooksAndResumesToTheSameBits) {
   WheelTestSpec t = small_test(0.3);
   t.travel = 0.02;
   t.freeze_radius = 1.5;
-  const WheelResult whole = run(t, 9.81);
-  EXPECT_GT(whole.frozen_share, 0.2);  // measured: 0.46
-  EXPECT_LT(std::fabs(whole.drive_energy_balance), 0.05);
   runner::TbbExecutor one(1), two(2);
-  auto test = std::make_unique<WheelTest>(t, bed_at(9.81), small_bed(9.81), &two);
-  while (test->phase() != WheelPhase::drive) test->advance(100);
-  test->advance(static_cast<std::int64_t>(0.5 * whole.drive_steps) + 7);  // between two freezing rounds
-  const std::vector<std::uint8_t> bytes = test->save();
-  test = std::make_unique<WheelTest>(t, small_bed(9.81), bytes, &one);
-  while (!test->advance(1000)) {
+  WheelTest whole(t, bed_at(9.81), small_bed(9.81), &two);
+  while (whole.phase() != WheelPhase::drive) whole.advance(100);
+  whole.advance(2 * kFreezeEvery + 7);  // between two freezing rounds
+  const std::vector<std::uint8_t> bytes = whole.save();
+  while (!whole.advance(1000)) {
   }
-  const WheelResult& r = test->result();
-  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drawbar_pull.mean), std::bit_cast<std::uint64_t>(whole.drawbar_pull.mean));
-  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.frozen_share), std::bit_cast<std::uint64_t>(whole.frozen_share));
-  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drive_energy_balance), std::bit_cast<std::uint64_t>(whole.drive_energy_balance));
+  const WheelResult& w = whole.result();
+  EXPECT_GT(w.frozen_share, 0.2);  // measured: 0.46
+  EXPECT_LT(std::fabs(w.drive_energy_balance), 0.05);
+  WheelTest resumed(t, small_bed(9.81), bytes, &one);
+  while (!resumed.advance(1000)) {
+  }
+  const WheelResult& r = resumed.result();
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drawbar_pull.mean), std::bit_cast<std::uint64_t>(w.drawbar_pull.mean));
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.frozen_share), std::bit_cast<std::uint64_t>(w.frozen_share));
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(r.drive_energy_balance), std::bit_cast<std::uint64_t>(w.drive_energy_balance));
   t.freeze_radius = 1.2;
   EXPECT_THROW(validate(t), std::invalid_argument);
 }

@@ -351,6 +351,7 @@ TEST(Store, OlderSchemaIsMigratedForward) {
            "ALTER TABLE results DROP COLUMN inertial_number; ALTER TABLE results DROP COLUMN overlap_mean_ratio; "
            "ALTER TABLE results DROP COLUMN overlap_max_ratio; ALTER TABLE results DROP COLUMN memory_bytes; "
            "ALTER TABLE results DROP COLUMN charge_ratio_estimate; ALTER TABLE results DROP COLUMN electrostatics_skipped; "
+           "ALTER TABLE results DROP COLUMN frozen_share; "
            "ALTER TABLE checkpoints DROP COLUMN seconds; "
            "DELETE FROM schema_version; INSERT INTO schema_version VALUES (1)");
   }
@@ -368,6 +369,7 @@ TEST(Store, OlderSchemaIsMigratedForward) {
   EXPECT_EQ(number(query(db, "SELECT count(inertial_number) + count(memory_bytes) FROM results")), 0);  // schema 6
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM surrogate_curves")), 0);
   EXPECT_EQ(number(query(db, "SELECT count(*) FROM biaxial_tests")), 0);  // schema 7
+  EXPECT_EQ(number(query(db, "SELECT count(frozen_share) FROM results")), 0);  // schema 9
   EXPECT_EQ(number(query(db, "SELECT (SELECT count(*) FROM exports) + (SELECT count(*) FROM shard_merges)")), 0);  // schema 8
 }
 
