@@ -540,17 +540,7 @@ void World::compute_forces(bool update_history) {
   };
   // The disk-disk and the disk-capsule chunks run as one set of tasks: only a body's first
   // chunk adds into it directly, whichever kind that chunk is.
-  const auto both = [&](auto&& dd_chunk_fn, auto&& dc_chunk_fn) {
-    const auto task = [&](std::size_t k) {
-      if (k < chunks_dd) dd_chunk_fn(k, k * kChunk, std::min(n_dd_, (k + 1) * kChunk));
-      else dc_chunk_fn(k - chunks_dd, (k - chunks_dd) * kChunk, std::min(n_cap, (k - chunks_dd + 1) * kChunk));
-    };
-    if (chunks <= 1 || exec().concurrency() == 1) {
-      for (std::size_t k = 0; k < chunks; ++k) task(k);
-    } else {
-      exec().run_tasks(chunks, task);
-    }
-  };
+  const auto both = [&](auto&& dd_chunk_fn, auto&& dc_chunk_fn) { for_chunks(exec(), n_dd_, dd_chunk_fn, n_cap, dc_chunk_fn); };
   const DdChunkFn kernel = dd_chunk();
   if (rolling_on_) {
     both([&](std::size_t k, std::size_t b, std::size_t e) { dd.template operator()<true>(k, b, e); },

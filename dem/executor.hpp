@@ -44,4 +44,20 @@ void for_chunks(Executor& ex, std::size_t n, Fn&& fn) {
   ex.run_tasks(n_chunks, [&](std::size_t c) { fn(c, c * kChunk, std::min(n, (c + 1) * kChunk)); });
 }
 
+// The chunks of two ranges as one set of tasks: fn1(chunk, begin, end) over [0, n1) and
+// fn2(chunk, begin, end) over [0, n2), each with its own chunk numbers, all at once.
+template <class Fn1, class Fn2>
+void for_chunks(Executor& ex, std::size_t n1, Fn1&& fn1, std::size_t n2, Fn2&& fn2) {
+  const std::size_t c1 = chunk_count(n1), n_chunks = c1 + chunk_count(n2);
+  const auto task = [&](std::size_t k) {
+    if (k < c1) fn1(k, k * kChunk, std::min(n1, (k + 1) * kChunk));
+    else fn2(k - c1, (k - c1) * kChunk, std::min(n2, (k - c1 + 1) * kChunk));
+  };
+  if (n_chunks <= 1 || ex.concurrency() == 1) {
+    for (std::size_t k = 0; k < n_chunks; ++k) task(k);
+    return;
+  }
+  ex.run_tasks(n_chunks, task);
+}
+
 }  // namespace dem
