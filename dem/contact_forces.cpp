@@ -122,13 +122,18 @@ struct DdArgs {
 constexpr std::size_t kLaneRun = 64;
 struct LaneFields {
   alignas(64) double f[16][kLaneRun];  // 0-7 side a: x, y, r, body x, body y, vx, vy, w; 8-15 side b
+  alignas(64) double csm[kLaneRun];    // the contacts' sqrt(effective mass)
+  alignas(64) double spring[kLaneRun];  // their tangential springs, in and out
+  std::int64_t pair[kLaneRun];  // as wide as the doubles, as EnergyTerms::touching
 };
 
 constexpr std::size_t kBlock = 256;  // contacts per buffer fill
 struct EnergyTerms {
   double elastic[kBlock], damp[kBlock], fric[kBlock];
   double ratio[kBlock];  // overlap / smaller radius; -0.0 when open, which no sum or max sees
-  std::uint8_t touching[kBlock];
+  // 8 bytes, as wide as the doubles: the vectoriser sizes its lanes by the narrowest type,
+  // and a byte here made each vector iteration 64 contacts wide, spilling most of its values.
+  std::int64_t touching[kBlock];
 };
 // One contact's law, lane by lane: side a's disk (x, y, r) on body (bx, by) moving at
 // (vx, vy, w), and side b's. Writes contact q's force, spring and energy terms.
@@ -139,7 +144,7 @@ struct DdOut {
   double* __restrict e_damp;
   double* __restrict e_fric;
   double* __restrict e_ratio;
-  std::uint8_t* __restrict e_touch;
+  std::int64_t* __restrict e_touch;
 };
 [[gnu::always_inline]] inline void dd_law(std::size_t q, double xi, double yi, double ri, double bxi, double byi,
                                           double vxi, double vyi, double wi, double xj, double yj, double rj,
@@ -200,10 +205,9 @@ struct DdOut {
   o.e_touch[q] = touching;
 }
 
-// Contacts [c0, c0 + n). With lanes, the disks' and bodies' fields come from it (contact
-// c0 + q in column q) instead of from the arrays; the arithmetic is the same.
+// Contacts [c0, c0 + n), the disks' and bodies' fields read from the contact and pair arrays.
 [[gnu::always_inline]] inline void dd_forces(const DdArgs& g, std::size_t c0, std::size_t n, EnergyTerms& et,
-                                             double* run_out, const LaneFields* lanes = nullptr) {
+                                             double* run_out) {
   const std::uint16_t* __restrict cpair = g.cpair + c0;
   const double* __restrict csm = g.csm + c0;
   const double* __restrict pkn = g.kn;
@@ -215,33 +219,6 @@ struct DdOut {
   const DdOut o{g.cspring + c0, run_out, et.elastic, et.damp, et.fric, et.ratio, et.touching};
   const double dt_hist = g.dt_hist, step_dt = g.step_dt;
   const bool age = dt_hist > 0;
-  if (lanes) {
-    const auto& f = lanes->f;
-    const double* __restrict xi = f[0];
-    const double* __restrict yi = f[1];
-    const double* __restrict ri = f[2];
-    const double* __restrict bxi = f[3];
-    const double* __restrict byi = f[4];
-    const double* __restrict vxi = f[5];
-    const double* __restrict vyi = f[6];
-    const double* __restrict wi = f[7];
-    const double* __restrict xj = f[8];
-    const double* __restrict yj = f[9];
-    const double* __restrict rj = f[10];
-    const double* __restrict bxj = f[11];
-    const double* __restrict byj = f[12];
-    const double* __restrict vxj = f[13];
-    const double* __restrict vyj = f[14];
-    const double* __restrict wj = f[15];
-#pragma omp simd
-    for (std::size_t q = 0; q < n; ++q) {
-      const std::uint16_t p = cpair[q];
-      dd_law(q, xi[q], yi[q], ri[q], bxi[q], byi[q], vxi[q], vyi[q], wi[q], xj[q], yj[q], rj[q], bxj[q], byj[q],
-             vxj[q], vyj[q], wj[q], pkn[p], pks[p], pmu[p], pcn[p] * csm[q], pcs[p] * csm[q], phiks[p], dt_hist,
-             step_dt, age, o);
-    }
-    return;
-  }
   const DiskRecord* __restrict rec = g.rec;
   const std::uint32_t* __restrict ca = g.ca + c0;
   const std::uint32_t* __restrict cb = g.cb + c0;
@@ -318,6 +295,58 @@ struct DdSums {
   for (int k = 0; k < 8; ++k) _mm512_store_pd(f[k] + q, cols[k]);
 }
 
+// A full run of kLaneRun contacts from their fields in lanes (contact c0 + q in column q; a
+// short run repeats its last contact, whose copies nothing reads). A fixed trip count leaves
+// the compiler no tail to mask. With kUniform every contact of the run has the same pair of
+// materials, whose constants are then read once instead of once per lane: the same numbers,
+// so the same bits.
+template <bool kUniform>
+[[gnu::target("arch=x86-64-v4"), gnu::always_inline]] inline void dd_lanes(const DdArgs& g, EnergyTerms& et,
+                                                                          double* run_out, LaneFields& lanes) {
+  const std::int64_t* __restrict cpair = lanes.pair;
+  const double* __restrict csm = lanes.csm;
+  const double* __restrict pkn = g.kn;
+  const double* __restrict pks = g.ks;
+  const double* __restrict pmu = g.mu;
+  const double* __restrict pcn = g.cn;
+  const double* __restrict pcs = g.cs;
+  const double* __restrict phiks = g.hiks;
+  const std::int64_t p0 = cpair[0];
+  const double kn0 = pkn[p0], ks0 = pks[p0], mu0 = pmu[p0], cn0 = pcn[p0], cs0 = pcs[p0], hiks0 = phiks[p0];
+  const DdOut o{lanes.spring, run_out, et.elastic, et.damp, et.fric, et.ratio, et.touching};
+  const double dt_hist = g.dt_hist, step_dt = g.step_dt;
+  const bool age = dt_hist > 0;
+  const auto& f = lanes.f;
+  const double* __restrict xi = f[0];
+  const double* __restrict yi = f[1];
+  const double* __restrict ri = f[2];
+  const double* __restrict bxi = f[3];
+  const double* __restrict byi = f[4];
+  const double* __restrict vxi = f[5];
+  const double* __restrict vyi = f[6];
+  const double* __restrict wi = f[7];
+  const double* __restrict xj = f[8];
+  const double* __restrict yj = f[9];
+  const double* __restrict rj = f[10];
+  const double* __restrict bxj = f[11];
+  const double* __restrict byj = f[12];
+  const double* __restrict vxj = f[13];
+  const double* __restrict vyj = f[14];
+  const double* __restrict wj = f[15];
+#pragma omp simd
+  for (std::size_t q = 0; q < kLaneRun; ++q) {
+    if constexpr (kUniform) {
+      dd_law(q, xi[q], yi[q], ri[q], bxi[q], byi[q], vxi[q], vyi[q], wi[q], xj[q], yj[q], rj[q], bxj[q], byj[q],
+             vxj[q], vyj[q], wj[q], kn0, ks0, mu0, cn0 * csm[q], cs0 * csm[q], hiks0, dt_hist, step_dt, age, o);
+    } else {
+      const std::int64_t p = cpair[q];
+      dd_law(q, xi[q], yi[q], ri[q], bxi[q], byi[q], vxi[q], vyi[q], wi[q], xj[q], yj[q], rj[q], bxj[q], byj[q],
+             vxj[q], vyj[q], wj[q], pkn[p], pks[p], pmu[p], pcn[p] * csm[q], pcs[p] * csm[q], phiks[p], dt_hist,
+             step_dt, age, o);
+    }
+  }
+}
+
 // AVX-512: each run of contacts first has its two disks' records turned field-major (two
 // 64-byte loads per contact instead of sixteen gathered fields), then the law runs on them.
 // A scratch kernel of this law on a settled bed of 10,000 disks took 8.9 ns per pair this
@@ -329,8 +358,8 @@ struct DdSums {
   alignas(64) double run_out[4 * kLaneRun];
   for (std::size_t b = c0; b < c1; b += kLaneRun) {
     const std::size_t n = std::min(kLaneRun, c1 - b);
-    for (std::size_t q = 0; q < n; q += 8) {
-      std::uint32_t ia[8], ib[8];  // the last group of a run repeats its last contact
+    for (std::size_t q = 0; q < kLaneRun; q += 8) {
+      std::uint32_t ia[8], ib[8];  // a short run repeats its last contact
       for (std::size_t k = 0; k < 8; ++k) {
         const std::size_t c = b + std::min(q + k, n - 1);
         ia[k] = g.ca[c], ib[k] = g.cb[c];
@@ -338,7 +367,19 @@ struct DdSums {
       records_to_lanes(g.rec, ia, lanes.f, q);
       records_to_lanes(g.rec, ib, lanes.f + 8, q);
     }
-    dd_forces(g, b, n, et, run_out, &lanes);
+    std::int64_t mixed = 0;  // nonzero if the run has more than one pair of materials
+    const std::int64_t p0 = g.cpair[b];
+    for (std::size_t q = 0; q < n; ++q) {
+      lanes.csm[q] = g.csm[b + q], lanes.spring[q] = g.cspring[b + q], lanes.pair[q] = g.cpair[b + q];
+      mixed |= lanes.pair[q] ^ p0;
+    }
+    for (std::size_t q = n; q < kLaneRun; ++q)
+      lanes.csm[q] = lanes.csm[n - 1], lanes.spring[q] = lanes.spring[n - 1], lanes.pair[q] = lanes.pair[n - 1];
+    if (mixed == 0)
+      dd_lanes<true>(g, et, run_out, lanes);
+    else
+      dd_lanes<false>(g, et, run_out, lanes);
+    std::memcpy(g.cspring + b, lanes.spring, n * sizeof(double));
     dd_sum(et, n, s);
     dd_scatter(g, b, n, run_out, sc);
   }
