@@ -54,6 +54,13 @@ inline double fixed_work(const BodyArrays& B, double h, std::size_t b0, std::siz
   return work;
 }
 
+// A block's byte flags as 8-byte integers, for the vector loops to read: GCC sizes a vector
+// iteration by the narrowest type in the loop, and a byte there made each iteration 64 bodies
+// wide, with most of its values spilled to the stack.
+[[gnu::always_inline]] inline void widen(const std::uint8_t* __restrict in, std::size_t n, std::int64_t* __restrict out) {
+  for (std::size_t q = 0; q < n; ++q) out[q] = in[q];
+}
+
 template <bool kForce, bool kSub>
 [[gnu::always_inline]] inline void first_half_body(const BodyArrays& B, const StepConsts& k, std::size_t b0,
                                                    std::size_t b1, HalfKickSums& s) {
@@ -76,12 +83,15 @@ template <bool kForce, bool kSub>
   const std::uint8_t* __restrict sub = B.sub;
   unsigned bad = 0;
   alignas(64) double sum[kBlock];
+  alignas(64) std::int64_t flags[kBlock], still[kBlock];
   for (std::size_t c0 = b0; c0 < b1; c0 += kBlock) {
     const std::size_t n = std::min(kBlock, b1 - c0);
+    widen(fix + c0, n, flags);
+    if (kSub) widen(sub + c0, n, still);
 #pragma omp simd
     for (std::size_t q = 0; q < n; ++q) {
       const std::size_t b = c0 + q;
-      const unsigned f = fix[b];
+      const std::int64_t f = flags[q];
       const double mb = m[b];  // read on every lane: a load under a condition does not vectorise
       const double gm = (f & kNoGravity) ? 0.0 : mb;
       const double Fx = fx[b] + gm * gx + (kForce ? ex[b] : 0.0);
@@ -91,7 +101,7 @@ template <bool kForce, bool kSub>
       const double vx1 = (f & kFixVx) ? vx0 : vx0 + h * Fx * im;
       const double vy1 = (f & kFixVy) ? vy0 : vy0 + h * Fy * im;
       const double w1 = (f & kFixOmega) ? w0 : w0 + h * t * ii;
-      const bool moved = !kSub || sub[b] == 0;
+      const bool moved = !kSub || still[q] == 0;
       const double vx2 = moved ? vx1 : vx0, vy2 = moved ? vy1 : vy0, w2 = moved ? w1 : w0;
       const double x2 = moved ? x0 + dt * vx1 : x0, y2 = moved ? y0 + dt * vy1 : y0, a2 = moved ? a0 + dt * w1 : a0;
       vx[b] = vx2, vy[b] = vy2, w[b] = w2, x[b] = x2, y[b] = y2, a[b] = a2;
@@ -128,12 +138,14 @@ template <bool kForce>
   unsigned bad = 0;
   // Per-body energy terms of a block, then summed in body order.
   alignas(64) double kx[kBlock], ky[kBlock], kr[kBlock], px[kBlock], py[kBlock], sum[kBlock];
+  alignas(64) std::int64_t flags[kBlock];
   for (std::size_t c0 = b0; c0 < b1; c0 += kBlock) {
     const std::size_t n = std::min(kBlock, b1 - c0);
+    widen(fix + c0, n, flags);
 #pragma omp simd
     for (std::size_t q = 0; q < n; ++q) {
       const std::size_t b = c0 + q;
-      const unsigned f = fix[b];
+      const std::int64_t f = flags[q];
       const double mb = m[b], ib = inertia[b], im = inv_m[b], ii = inv_i[b];
       const double X = x[b], Y = y[b], vx0 = vx[b], vy0 = vy[b], w0 = w[b], cx = fx[b], cy = fy[b], t = tq[b];
       const double gm = (f & kNoGravity) ? 0.0 : mb;
