@@ -190,21 +190,44 @@ template <bool kForce>
   second_half_body<false>(B, k, b0, b1, s);
 }
 
-inline void place_centred_scalar(const BodyArrays& B, DiskRecord* __restrict disk, std::size_t b0, std::size_t b1,
-                                 std::size_t e0) {
+// The displacement and domain check of disks [e, e1), whose centres are (px[e], py[e]).
+inline void check_disks(const double* __restrict px, const double* __restrict py, const double* __restrict xref,
+                        const double* __restrict yref, std::size_t e, std::size_t e1, const Domain& box,
+                        PlaceCheck& c) {
+  for (; e < e1; ++e) {
+    const double dx = px[e] - xref[e], dy = py[e] - yref[e];
+    c.max_disp2 = std::max(c.max_disp2, dx * dx + dy * dy);
+    c.any_out |= !(px[e] >= box.xmin && px[e] <= box.xmax && py[e] >= box.ymin && py[e] <= box.ymax);
+  }
+}
+
+inline PlaceCheck place_centred_scalar(const BodyArrays& B, DiskRecord* __restrict disk, std::size_t b0,
+                                       std::size_t b1, std::size_t e0, const double* xref, const double* yref,
+                                       const Domain& box, PlaceCheck c = {}) {
   for (std::size_t b = b0, e = e0; b < b1; ++b, ++e) {
     DiskRecord& d = disk[e];
     d.x = B.x[b], d.y = B.y[b], d.bx = B.x[b], d.by = B.y[b], d.vx = B.vx[b], d.vy = B.vy[b], d.w = B.w[b];
   }
+  // Body b's disk is e0 + (b - b0): its centre is the body's.
+  check_disks(B.x + b0 - e0, B.y + b0 - e0, xref, yref, e0, e0 + (b1 - b0), box, c);
+  return c;
 }
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define REGOLITH_BODY_CLONES 1
 // Eight bodies' fields, field-major, turned into their disks' eight records; the radius
 // column is masked out of the stores.
-[[gnu::target("arch=x86-64-v4")]] void place_v4(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1,
-                                                std::size_t e0) {
+// Eight bodies' fields, field-major, turned into their disks' eight records; the radius
+// column is masked out of the stores. The check runs on the same registers: a maximum is
+// the same in any order, and -ffp-contract=off keeps dx * dx + dy * dy the scalar sum.
+[[gnu::target("arch=x86-64-v4")]] PlaceCheck place_v4(const BodyArrays& B, DiskRecord* disk, std::size_t b0,
+                                                      std::size_t b1, std::size_t e0, const double* xref,
+                                                      const double* yref, const Domain& box) {
   std::size_t b = b0, e = e0;
+  __m512d m = _mm512_setzero_pd();
+  __mmask8 in = 0xFF;
+  const __m512d x0 = _mm512_set1_pd(box.xmin), x1 = _mm512_set1_pd(box.xmax);
+  const __m512d y0 = _mm512_set1_pd(box.ymin), y1 = _mm512_set1_pd(box.ymax);
   for (; b + 8 <= b1; b += 8, e += 8) {
     const __m512d x = _mm512_loadu_pd(B.x + b), y = _mm512_loadu_pd(B.y + b);
     const __m512d cols[8] = {x, y, _mm512_setzero_pd(), x, y, _mm512_loadu_pd(B.vx + b), _mm512_loadu_pd(B.vy + b),
@@ -212,8 +235,17 @@ inline void place_centred_scalar(const BodyArrays& B, DiskRecord* __restrict dis
     __m512d rows[8];
     transpose8(cols, rows);
     for (int k = 0; k < 8; ++k) _mm512_mask_store_pd(&disk[e + k].x, 0xFB, rows[k]);
+    const __m512d dx = _mm512_sub_pd(x, _mm512_loadu_pd(xref + e)), dy = _mm512_sub_pd(y, _mm512_loadu_pd(yref + e));
+    // max(d2, m): where d2 is not a number the running maximum keeps its value, as std::max.
+    // (The masked form: GCC 12's _mm512_max_pd passes an undefined register through.)
+    m = _mm512_mask_max_pd(m, 0xFF, _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), m);
+    in &= _mm512_cmp_pd_mask(x, x0, _CMP_GE_OQ) & _mm512_cmp_pd_mask(x, x1, _CMP_LE_OQ) &
+          _mm512_cmp_pd_mask(y, y0, _CMP_GE_OQ) & _mm512_cmp_pd_mask(y, y1, _CMP_LE_OQ);
   }
-  place_centred_scalar(B, disk, b, b1, e);
+  alignas(64) double lane[8];
+  _mm512_store_pd(lane, m);
+  PlaceCheck c{*std::max_element(lane, lane + 8), in != 0xFF};
+  return place_centred_scalar(B, disk, b, b1, e, xref, yref, box, c);
 }
 [[gnu::target("arch=x86-64-v4")]] void first_v4(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1,
                                                 HalfKickSums& s) {
@@ -246,11 +278,12 @@ void first_half_kick_drift(const BodyArrays& B, const StepConsts& k, std::size_t
   first_half_any(B, k, b0, b1, s);
 }
 
-void place_centred(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, std::size_t e0) {
+PlaceCheck place_centred(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, std::size_t e0,
+                         const double* xref, const double* yref, const Domain& box) {
 #ifdef REGOLITH_BODY_CLONES
-  if (kernel_isa() == KernelIsa::avx512) return place_v4(B, disk, b0, b1, e0);
+  if (kernel_isa() == KernelIsa::avx512) return place_v4(B, disk, b0, b1, e0, xref, yref, box);
 #endif
-  place_centred_scalar(B, disk, b0, b1, e0);
+  return place_centred_scalar(B, disk, b0, b1, e0, xref, yref, box);
 }
 
 void second_half_kick(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s) {

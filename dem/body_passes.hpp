@@ -47,8 +47,20 @@ struct HalfKickSums {
 void first_half_kick_drift(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s);
 // Second half-kick of bodies [b0, b1), with their kinetic and potential energy.
 void second_half_kick(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s);
+// What placing a chunk found: the largest squared displacement of an element since the last
+// rebuild, and whether any element is outside the domain (or not a number).
+struct PlaceCheck {
+  double max_disp2 = 0;
+  bool any_out = false;
+};
+struct Domain {
+  double xmin, xmax, ymin, ymax;
+};
+
 // Bodies [b0, b1) that each hold one disk at their centre, disks e0, e0 + 1, ...: each disk's
-// record takes its body's position and velocity (its radius stays).
-void place_centred(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, std::size_t e0);
+// record takes its body's position and velocity (its radius stays). The check reads each
+// disk's centre at the last rebuild from xref[e], yref[e].
+PlaceCheck place_centred(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, std::size_t e0,
+                         const double* xref, const double* yref, const Domain& box);
 
 }  // namespace dem

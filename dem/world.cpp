@@ -847,9 +847,20 @@ void World::place_elements(std::size_t chunk, std::size_t b0, std::size_t b1) {
   const double* __restrict pvx = bvx_.data();
   const double* __restrict pvy = bvy_.data();
   const double* __restrict pw = bw_.data();
-  const bool centred = chunk < centred_chunk_.size() && centred_chunk_[chunk];
-  if (centred) place_centred(body_arrays(), disk, b0, b1, belem[b0]);
-  for (std::size_t b = b0; b < b1 && !centred; ++b) {
+  const std::uint32_t e_first = belem[b0], e_last = belem[b1];
+  if (chunk < centred_chunk_.size() && centred_chunk_[chunk]) {
+    const PlaceCheck c = place_centred(body_arrays(), disk, b0, b1, e_first, xr, yr, {xmin, xmax, ymin, ymax});
+    // A centred chunk's disks are where its bodies are, in the same order.
+    if (c.any_out)
+      for (std::uint32_t e = e_first; e < e_last && bad < 0; ++e) {
+        const double x = px[b0 + (e - e_first)], y = py[b0 + (e - e_first)];
+        if (!(x >= xmin && x <= xmax && y >= ymin && y <= ymax)) bad = static_cast<int>(e);
+      }
+    partial_[chunk].max_disp2 = c.max_disp2;
+    partial_[chunk].bad = bad;
+    return;
+  }
+  for (std::size_t b = b0; b < b1; ++b) {
     const std::uint32_t e0 = belem[b], e1 = belem[b + 1];
     const double x = px[b], y = py[b], vx = pvx[b], vy = pvy[b], w = pw[b];
     if (e1 == e0 + 1 && lx[e0] == 0.0 && ly[e0] == 0.0) {
@@ -863,22 +874,13 @@ void World::place_elements(std::size_t chunk, std::size_t b0, std::size_t b1) {
   // Displacements since the last rebuild and the domain check, over the chunk's elements,
   // in two interleaved halves: one running maximum waited on its own last result (30 % of
   // this function). A maximum is the same in any order.
-  // A centred chunk's disks are where its bodies are, in the same order: their positions are
-  // read from the bodies' arrays, which are contiguous, instead of from the records.
-  const std::uint32_t e_first = belem[b0], e_last = belem[b1];
-  const double* __restrict ex = centred ? px + b0 - e_first : nullptr;
-  const double* __restrict ey = centred ? py + b0 - e_first : nullptr;
-  const auto at = [&](std::uint32_t e) {
-    return centred ? Point{ex[e], ey[e]} : Point{disk[e].x, disk[e].y};
-  };
   const auto disp2 = [&](std::uint32_t e) {
-    const Point p = at(e);
-    const double dx = p.x - xr[e], dy = p.y - yr[e];
+    const double dx = disk[e].x - xr[e], dy = disk[e].y - yr[e];
     return dx * dx + dy * dy;
   };
   const auto outside = [&](std::uint32_t e) {
-    const Point p = at(e);
-    return !(p.x >= xmin && p.x <= xmax && p.y >= ymin && p.y <= ymax);
+    const double x = disk[e].x, y = disk[e].y;
+    return !(x >= xmin && x <= xmax && y >= ymin && y <= ymax);
   };
   double m0 = 0, m1 = 0;
   bool any_out = false;
