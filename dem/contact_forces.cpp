@@ -186,10 +186,12 @@ struct DdOut {
   // Torques about each body's centre, (p - X) x F.
   const double ta = xa * fy - ya * fx + 0.0;
   const double tb = -(xb * fy - yb * fx) - 0.0;
-  o.out[4 * q + 0] = touching ? fx : 0.0;
-  o.out[4 * q + 1] = touching ? fy : 0.0;
-  o.out[4 * q + 2] = touching ? ta : 0.0;
-  o.out[4 * q + 3] = touching ? tb : 0.0;
+  // Field-major (the ContactOut fields of contact q at q, kBlock + q, ...): written as
+  // records, the four vectors went through a 4 x 8 transpose, 40 shuffles per 8 contacts.
+  o.out[q] = touching ? fx : 0.0;
+  o.out[kBlock + q] = touching ? fy : 0.0;
+  o.out[2 * kBlock + q] = touching ? ta : 0.0;
+  o.out[3 * kBlock + q] = touching ? tb : 0.0;
   // An open contact releases what is left of its spring; a first evaluation ages nothing.
   const double kept = touching ? next : (old != 0.0 ? 0.0 : old);
   o.cspring[q] = age ? kept : old;
@@ -253,8 +255,8 @@ struct DdSums {
   sums = s;
 }
 
-// Contacts [c0, c0 + n), whose ContactOut records are in run_out, into their bodies (and
-// into the kept records).
+// Contacts [c0, c0 + n), whose ContactOut fields are in run_out (field-major, kBlock
+// apart), into their bodies (and into the kept records).
 [[gnu::always_inline]] inline void dd_scatter(const DdArgs& g, std::size_t c0, std::size_t n, const double* run_out,
                                               Scatter& sc) {
   const std::uint32_t* __restrict ca = g.ca + c0;
@@ -262,11 +264,13 @@ struct DdSums {
   const std::uint32_t* __restrict ebody = g.ebody;
   Scatter local = sc;  // in registers: through the reference, every store would reload its pointers
   for (std::size_t q = 0; q < n; ++q) {
-    const double* o = run_out + 4 * q;
-    local.put(c0 + q, ebody[ca[q]], ebody[cb[q]], o[0], o[1], o[2], o[3]);
+    const double* o = run_out + q;
+    local.put(c0 + q, ebody[ca[q]], ebody[cb[q]], o[0], o[kBlock], o[2 * kBlock], o[3 * kBlock]);
   }
   sc.next = local.next;
-  if (g.out) std::memcpy(g.out + 4 * c0, run_out, n * sizeof(ContactOut));
+  if (g.out)
+    for (std::size_t q = 0; q < n; ++q)
+      for (std::size_t k = 0; k < 4; ++k) g.out[4 * (c0 + q) + k] = run_out[k * kBlock + q];
 }
 
 // One chunk of contacts [c0, c1): forces into the bodies, the chunk's sums back.
@@ -355,7 +359,7 @@ template <bool kUniform>
                                                    Scatter& sc) {
   EnergyTerms et;
   LaneFields lanes;
-  alignas(64) double run_out[4 * kLaneRun];
+  alignas(64) double run_out[4 * kBlock];
   for (std::size_t b = c0; b < c1; b += kLaneRun) {
     const std::size_t n = std::min(kLaneRun, c1 - b);
     for (std::size_t q = 0; q < kLaneRun; q += 8) {
