@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "dem/lane_sums.hpp"
 #include "dem/transpose8.hpp"
 #include "dem/world.hpp"
 
@@ -113,6 +114,8 @@ template <bool kForce, bool kSub>
   s.finite = bad == 0;
 }
 
+// A chunk's kinetic and potential energy in eight lanes (lane_sums.hpp). One running sum per
+// energy waited on its own last result at every body: half of this pass on a settled bed.
 template <bool kForce>
 [[gnu::always_inline]] inline void second_half_body(const BodyArrays& B, const StepConsts& k, std::size_t b0,
                                                     std::size_t b1, HalfKickSums& s) {
@@ -134,7 +137,7 @@ template <bool kForce>
   const std::uint8_t* __restrict fix = B.fix;
   // The work reads the velocities before the kick (prescribed axes keep theirs anyway).
   s.work = fixed_work<false>(B, h, b0, b1);
-  double ke_t = 0, ke_r = 0, pe = 0;
+  alignas(64) double ke_t[kLanes] = {}, ke_r[kLanes] = {}, pe[kLanes] = {};
   unsigned bad = 0;
   // Per-body energy terms of a block, then summed in body order.
   alignas(64) double kx[kBlock], ky[kBlock], kr[kBlock], px[kBlock], py[kBlock], sum[kBlock];
@@ -164,15 +167,20 @@ template <bool kForce>
       sum[q] = cx + cy + t + vx1 + vy1 + w1;
     }
     bad |= any_not_finite(sum, n);
-    for (std::size_t q = 0; q < n; ++q) {
-      ke_t += kx[q];
-      pe -= px[q];
-      ke_t += ky[q];
-      pe -= py[q];
-      ke_r += kr[q];
-    }
+    // Body q of the chunk into lane q % 8 (each block starts at a multiple of 8).
+    const auto add = [&](std::size_t q, std::size_t l) {
+      ke_t[l] += kx[q];
+      pe[l] -= px[q];
+      ke_t[l] += ky[q];
+      pe[l] -= py[q];
+      ke_r[l] += kr[q];
+    };
+    std::size_t q = 0;
+    for (; q + kLanes <= n; q += kLanes)
+      for (std::size_t l = 0; l < kLanes; ++l) add(q + l, l);
+    for (std::size_t l = 0; q < n; ++q, ++l) add(q, l);
   }
-  s.ke_t = ke_t, s.ke_r = ke_r, s.pe = pe;
+  s.ke_t = lane_tree(ke_t), s.ke_r = lane_tree(ke_r), s.pe = lane_tree(pe);
   s.finite = bad == 0;
 }
 

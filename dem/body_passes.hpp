@@ -1,8 +1,9 @@
 // The two half-kicks of velocity Verlet over a chunk of bodies, written without branches so
 // that the compiler vectorises them, and compiled for the instruction set the force pass
 // uses (set_kernel_isa). Every operation is the one the scalar step did, on the same values
-// in the same order, so every instruction set gives the same bits; the sums that need an
-// order (kinetic and potential energy, the work on prescribed axes) are taken in body order.
+// in the same order, so every instruction set gives the same bits. The sums that need an
+// order are taken in a fixed one: the kinetic and potential energy in eight lanes of bodies
+// (lane_sums.hpp), the work on prescribed axes in body order.
 #pragma once
 
 #include <cstddef>

@@ -9,6 +9,7 @@
 
 #include "dem/contact_law.hpp"
 #include "dem/geometry.hpp"
+#include "dem/lane_sums.hpp"
 #include "dem/transpose8.hpp"
 #include "dem/world.hpp"
 
@@ -234,25 +235,56 @@ struct DdOut {
   }
 }
 
-// The energy terms summed in contact order, as the scalar pass did: adding a 0 where it
-// skipped a term changes no bit, so the sums are the same as before the pass was vectorised.
-struct DdSums {
+// A chunk's energy terms in eight lanes (lane_sums.hpp). One running sum over the chunk
+// waited on its own last result at every contact: 6 % of the step on a settled bed.
+
+// One lane's sums, as respond() adds them (the scalar pass).
+struct LaneSums {
   double elastic = 0, damp = 0, fric = 0, max_ratio = 0, sum_ratio = 0;
   std::int64_t touching = 0;
 };
 
-[[gnu::always_inline]] inline void dd_sum(const EnergyTerms& et, std::size_t n, DdSums& sums) {
-  DdSums s = sums;  // in registers: through the reference every sum would wait on a store
-  for (std::size_t q = 0; q < n; ++q) {
-    // No branch: whether a contact touches is a coin toss. Adding -0.0 changes no sum.
-    s.elastic += et.elastic[q];
-    s.damp += et.damp[q];
-    s.fric += et.fric[q];
-    s.max_ratio = std::max(s.max_ratio, et.ratio[q]);
-    s.sum_ratio += et.ratio[q];
-    s.touching += et.touching[q];
+// The eight lanes field-major (the vector passes).
+struct DdSums {
+  alignas(64) double elastic[kLanes] = {}, damp[kLanes] = {}, fric[kLanes] = {}, max_ratio[kLanes] = {},
+                     sum_ratio[kLanes] = {};
+  std::int64_t touching[kLanes] = {};
+};
+
+DdSums field_major(const LaneSums (&l)[kLanes]) {
+  DdSums s;
+  for (std::size_t k = 0; k < kLanes; ++k) {
+    s.elastic[k] = l[k].elastic, s.damp[k] = l[k].damp, s.fric[k] = l[k].fric;
+    s.max_ratio[k] = l[k].max_ratio, s.sum_ratio[k] = l[k].sum_ratio, s.touching[k] = l[k].touching;
   }
-  sums = s;
+  return s;
+}
+
+// A chunk's lanes into its Partial. The largest overlap and the count do not depend on order.
+template <class Partial>
+inline void close_lanes(const DdSums& s, Partial& a) {
+  a.elastic = lane_tree(s.elastic), a.damp = lane_tree(s.damp), a.fric = lane_tree(s.fric);
+  a.sum_ratio = lane_tree(s.sum_ratio);
+  a.max_ratio = 0, a.touching = 0;
+  for (std::size_t k = 0; k < kLanes; ++k) a.max_ratio = std::max(a.max_ratio, s.max_ratio[k]), a.touching += s.touching[k];
+}
+
+// Terms of contacts [0, n) of a run that starts at a multiple of kLanes into the chunk. Adding
+// a 0 where the scalar pass adds nothing (an open contact) changes no lane's sum, and an open
+// contact's ratio is -0.0, which no sum or maximum sees.
+[[gnu::always_inline]] inline void dd_sum(const EnergyTerms& et, std::size_t n, DdSums& s) {
+  const auto add = [&](std::size_t q, std::size_t l) {
+    s.elastic[l] += et.elastic[q];
+    s.damp[l] += et.damp[q];
+    s.fric[l] += et.fric[q];
+    s.max_ratio[l] = std::max(s.max_ratio[l], et.ratio[q]);
+    s.sum_ratio[l] += et.ratio[q];
+    s.touching[l] += et.touching[q];
+  };
+  std::size_t q = 0;
+  for (; q + kLanes <= n; q += kLanes)
+    for (std::size_t l = 0; l < kLanes; ++l) add(q + l, l);
+  for (std::size_t l = 0; q < n; ++q, ++l) add(q, l);
 }
 
 // Contacts [c0, c0 + n), whose ContactOut fields are in run_out (field-major, kBlock
@@ -504,9 +536,10 @@ void World::compute_forces(bool update_history) {
   const double step_dt = dt_;
   // Captured by value: pointers held in the closure would be reloaded on every iteration.
   auto dd = [=, &acc, &pcs]<bool kRolling>(std::size_t chunk, std::size_t c0, std::size_t c1) {
-    Partial a;  // local, so the sums stay in registers (a heap struct may alias the outputs)
+    LaneSums lanes[kLanes];  // local: a heap struct may alias the outputs
     Scatter sc = scatter(chunk);
     for (std::size_t c = c0; c < c1; ++c) {
+      LaneSums& a = lanes[(c - c0) % kLanes];
       const std::uint32_t i = ca[c], j = cb[c];
       const double dx = disk[j].x - disk[i].x, dy = disk[j].y - disk[i].y;
       const double d2 = dx * dx + dy * dy, ri = disk[i].r, rj = disk[j].r, rs = ri + rj;
@@ -550,7 +583,7 @@ void World::compute_forces(bool update_history) {
       sc.put(c, bi, bj, fx, fy, ta, tb);
       if (keep) out[c] = {fx, fy, {ta, tb}};
     }
-    acc[chunk] = a;
+    close_lanes(field_major(lanes), acc[chunk]);
   };
   auto dc = [&]<bool kRolling>(std::size_t chunk, std::size_t q0, std::size_t q1) {
     Partial& a = acc[chunks_dd + chunk];
@@ -604,10 +637,7 @@ void World::compute_forces(bool update_history) {
           DdSums s;
           Scatter sc = scatter(k);
           kernel(g, b, e, s, sc);
-          Partial a;
-          a.elastic = s.elastic, a.damp = s.damp, a.fric = s.fric, a.max_ratio = s.max_ratio, a.sum_ratio = s.sum_ratio;
-          a.touching = s.touching;
-          acc[k] = a;
+          close_lanes(s, acc[k]);
         },
         [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
   }

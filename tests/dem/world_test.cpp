@@ -8,8 +8,10 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <span>
 #include <stdexcept>
 #include <tuple>
+#include <utility>
 
 #include "dem/random.hpp"
 #include "dem/scenes/packing.hpp"
@@ -235,8 +237,28 @@ World small_heap() {
   return w;
 }
 
+// Two worlds in the same state of motion: every body's position, velocity and force to the
+// bit. Their energies agree to rounding: the file below was written before the energies were
+// summed in lanes (lane_sums.hpp), which moved their last bits and nothing else.
+void expect_same_motion(const World& a, const World& b) {
+  const auto same = [](std::span<const double> x, std::span<const double> y) {
+    return x.size() == y.size() && std::equal(x.begin(), x.end(), y.begin());
+  };
+  EXPECT_TRUE(same(a.body_x(), b.body_x()) && same(a.body_y(), b.body_y()) && same(a.body_angle(), b.body_angle()));
+  EXPECT_TRUE(same(a.body_vx(), b.body_vx()) && same(a.body_vy(), b.body_vy()) && same(a.body_omega(), b.body_omega()));
+  EXPECT_TRUE(same(a.body_fx(), b.body_fx()) && same(a.body_fy(), b.body_fy()) && same(a.body_torque(), b.body_torque()));
+  const Energy& ea = a.energy();
+  const Energy& eb = b.energy();
+  const double scale = std::fabs(eb.mechanical()) + eb.dissipated_damping + eb.dissipated_friction;
+  for (const auto& [x, y] : {std::pair{ea.kinetic_translational, eb.kinetic_translational},
+                             {ea.kinetic_rotational, eb.kinetic_rotational}, {ea.potential, eb.potential},
+                             {ea.elastic, eb.elastic}, {ea.dissipated_damping, eb.dissipated_damping},
+                             {ea.dissipated_friction, eb.dissipated_friction}, {ea.work_input, eb.work_input}})
+    EXPECT_NEAR(x, y, 1e-12 * scale);
+}
+
 // A checkpoint of format 2 (written before the gather lists went, with every contact's
-// force) still resumes: to the same bits as the same world stepped here, and with its
+// force) still resumes: to the same motion as the same world stepped here, and with its
 // contacts' forces readable at once.
 TEST(World, CheckpointOfFormat2Resumes) {
   std::ifstream in(std::string(REGOLITH_TEST_DATA) + "/small_heap_format2.bin", std::ios::binary);
@@ -245,14 +267,14 @@ TEST(World, CheckpointOfFormat2Resumes) {
   World resumed = World::load(old);
   World here = small_heap();
   ASSERT_TRUE(resumed.contact_forces_kept());
-  EXPECT_EQ(resumed.state_hash(), here.state_hash());
+  expect_same_motion(resumed, here);
   const auto contacts = resumed.touching_contacts();
   ASSERT_GT(contacts.size(), 0u);
   EXPECT_EQ(contacts.size(), here.touching_contacts().size());
   EXPECT_EQ(contacts.front().fx, here.touching_contacts().front().fx);
   ASSERT_TRUE(resumed.run(400).ok());
   ASSERT_TRUE(here.run(400).ok());
-  EXPECT_EQ(resumed.state_hash(), here.state_hash());
+  expect_same_motion(resumed, here);
 }
 
 TEST(World, CorruptCheckpointIsRefused) {
