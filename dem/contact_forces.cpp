@@ -273,18 +273,30 @@ inline void close_lanes(const DdSums& s, Partial& a) {
 // a 0 where the scalar pass adds nothing (an open contact) changes no lane's sum, and an open
 // contact's ratio is -0.0, which no sum or maximum sees.
 [[gnu::always_inline]] inline void dd_sum(const EnergyTerms& et, std::size_t n, DdSums& s) {
-  const auto add = [&](std::size_t q, std::size_t l) {
-    s.elastic[l] += et.elastic[q];
-    s.damp[l] += et.damp[q];
-    s.fric[l] += et.fric[q];
-    s.max_ratio[l] = std::max(s.max_ratio[l], et.ratio[q]);
-    s.sum_ratio[l] += et.ratio[q];
-    s.touching[l] += et.touching[q];
-  };
+  // Raw pointers: through the two structs the compiler must assume the sums alias the terms.
+  double* __restrict el = s.elastic;
+  double* __restrict dm = s.damp;
+  double* __restrict fr = s.fric;
+  double* __restrict mx = s.max_ratio;
+  double* __restrict sr = s.sum_ratio;
+  std::int64_t* __restrict tc = s.touching;
+  const double* __restrict e_el = et.elastic;
+  const double* __restrict e_dm = et.damp;
+  const double* __restrict e_fr = et.fric;
+  const double* __restrict e_r = et.ratio;
+  const std::int64_t* __restrict e_t = et.touching;
   std::size_t q = 0;
-  for (; q + kLanes <= n; q += kLanes)
-    for (std::size_t l = 0; l < kLanes; ++l) add(q + l, l);
-  for (std::size_t l = 0; q < n; ++q, ++l) add(q, l);
+  for (; q + kLanes <= n; q += kLanes) {
+#pragma omp simd
+    for (std::size_t l = 0; l < kLanes; ++l) {
+      el[l] += e_el[q + l], dm[l] += e_dm[q + l], fr[l] += e_fr[q + l];
+      mx[l] = std::max(mx[l], e_r[q + l]), sr[l] += e_r[q + l], tc[l] += e_t[q + l];
+    }
+  }
+  for (std::size_t l = 0; q < n; ++q, ++l) {
+    el[l] += e_el[q], dm[l] += e_dm[q], fr[l] += e_fr[q];
+    mx[l] = std::max(mx[l], e_r[q]), sr[l] += e_r[q], tc[l] += e_t[q];
+  }
 }
 
 // Contacts [c0, c0 + n), whose ContactOut fields are in run_out (field-major, kBlock
