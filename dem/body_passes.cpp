@@ -176,8 +176,10 @@ template <bool kForce>
       ke_r[l] += kr[q];
     };
     std::size_t q = 0;
-    for (; q + kLanes <= n; q += kLanes)
+    for (; q + kLanes <= n; q += kLanes) {
+#pragma omp simd
       for (std::size_t l = 0; l < kLanes; ++l) add(q + l, l);
+    }
     for (std::size_t l = 0; q < n; ++q, ++l) add(q, l);
   }
   s.ke_t = lane_tree(ke_t), s.ke_r = lane_tree(ke_r), s.pe = lane_tree(pe);
