@@ -139,7 +139,7 @@ template <bool kForce>
   s.work = fixed_work<false>(B, h, b0, b1);
   alignas(64) double ke_t[kLanes] = {}, ke_r[kLanes] = {}, pe[kLanes] = {};
   unsigned bad = 0;
-  // Per-body energy terms of a block, then summed in body order.
+  // Per-body energy terms of a block, then summed into the lanes.
   alignas(64) double kx[kBlock], ky[kBlock], kr[kBlock], px[kBlock], py[kBlock], sum[kBlock];
   alignas(64) std::int64_t flags[kBlock];
   for (std::size_t c0 = b0; c0 < b1; c0 += kBlock) {
@@ -200,14 +200,14 @@ template <bool kForce>
   second_half_body<false>(B, k, b0, b1, s);
 }
 
-// The displacement and domain check of disks [e, e1), whose centres are (px[e], py[e]).
+// The displacement and domain check of n disks centred at (px[k], py[k]), whose centres at the
+// last rebuild were (xref[k], yref[k]).
 inline void check_disks(const double* __restrict px, const double* __restrict py, const double* __restrict xref,
-                        const double* __restrict yref, std::size_t e, std::size_t e1, const Domain& box,
-                        PlaceCheck& c) {
-  for (; e < e1; ++e) {
-    const double dx = px[e] - xref[e], dy = py[e] - yref[e];
+                        const double* __restrict yref, std::size_t n, const Domain& box, PlaceCheck& c) {
+  for (std::size_t k = 0; k < n; ++k) {
+    const double dx = px[k] - xref[k], dy = py[k] - yref[k];
     c.max_disp2 = std::max(c.max_disp2, dx * dx + dy * dy);
-    c.any_out |= !(px[e] >= box.xmin && px[e] <= box.xmax && py[e] >= box.ymin && py[e] <= box.ymax);
+    c.any_out |= !(px[k] >= box.xmin && px[k] <= box.xmax && py[k] >= box.ymin && py[k] <= box.ymax);
   }
 }
 
@@ -219,14 +219,12 @@ inline PlaceCheck place_centred_scalar(const BodyArrays& B, DiskRecord* __restri
     d.x = B.x[b], d.y = B.y[b], d.bx = B.x[b], d.by = B.y[b], d.vx = B.vx[b], d.vy = B.vy[b], d.w = B.w[b];
   }
   // Body b's disk is e0 + (b - b0): its centre is the body's.
-  check_disks(B.x + b0 - e0, B.y + b0 - e0, xref, yref, e0, e0 + (b1 - b0), box, c);
+  check_disks(B.x + b0, B.y + b0, xref + e0, yref + e0, b1 - b0, box, c);
   return c;
 }
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define REGOLITH_BODY_CLONES 1
-// Eight bodies' fields, field-major, turned into their disks' eight records; the radius
-// column is masked out of the stores.
 // Eight bodies' fields, field-major, turned into their disks' eight records; the radius
 // column is masked out of the stores. The check runs on the same registers: a maximum is
 // the same in any order, and -ffp-contract=off keeps dx * dx + dy * dy the scalar sum.

@@ -136,16 +136,23 @@ TEST(World, EveryInstructionSetGivesTheSameBits) {
 // body must step to the same bits on each. A box of falling disks (a chunk of them centred,
 // placed eight records at a time under AVX-512) with clumps, bodies under a constant force,
 // a body whose x velocity is prescribed, one that may not turn, and a bonded chain (moved
-// by the substeps, skipped by the first half-kick).
+// by the substeps, skipped by the first half-kick). One disk in five is of a second, stiffer
+// and rougher grain, so that the force pass meets runs of contacts with mixed pairs of
+// materials as well as runs of one pair.
 World every_kind_of_body() {
   WorldDef def;
   def.xmin = -0.05, def.xmax = 0.05, def.ymin = -0.01, def.ymax = 0.2;
-  World w(def, grain_and_wall());
+  MaterialTable materials = grain_and_wall();
+  MaterialDef rough = scenes::table2_material();
+  rough.name = "rough grain", rough.kn = 8e7, rough.ks = 6e7, rough.friction = 0.4;
+  const int second = materials.add(rough);
+  World w(def, materials);
   Random rng(7);
   const double r = 1e-3;
   for (int k = 0; k < 2200; ++k) {  // more than one chunk of centred disks
     BodyDef d;
-    d.disks.push_back({-0.045 + 2.1 * r * (k % 40), 0.0012 + 2.1 * r * (k / 40), r * (0.7 + 0.3 * rng.uniform()), 0});
+    d.disks.push_back({-0.045 + 2.1 * r * (k % 40), 0.0012 + 2.1 * r * (k / 40), r * (0.7 + 0.3 * rng.uniform()),
+                       k % 5 == 3 ? second : 0});
     d.vx = 0.2 * (rng.uniform() - 0.5), d.vy = -0.2;  // thrown at the floor and at each other
     if (k % 97 == 0) d.fx = 1e-3, d.fy = -2e-3;  // a constant body force
     w.add_body(d);
