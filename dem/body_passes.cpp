@@ -1,7 +1,8 @@
 // The half-kicks of velocity Verlet, vectorised (body_passes.hpp). Each body's update picks
 // its result per axis (prescribed or free) instead of branching, which is what lets the loop
-// vectorise; the order-dependent sums then run over a small buffer in body order, adding a 0
-// where the scalar step added nothing (no sum here can be -0.0, so the bits are the same).
+// vectorise; the order-dependent sums then run over a small buffer into eight lanes of bodies
+// (lane_sums.hpp), adding a 0 where nothing was to add (no sum here can be -0.0, so the bits
+// do not depend on it).
 #include "dem/body_passes.hpp"
 
 #include <algorithm>

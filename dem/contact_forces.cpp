@@ -105,7 +105,8 @@ struct Scatter {
 // `omp simd`: each contact's force, history and energy terms are computed lane by lane, and
 // every operation is IEEE-exact per lane (-ffp-contract=off keeps fused multiply-adds out),
 // so the result is the scalar pass's bits on any vector width. The energy terms go to a small
-// buffer and are then summed in contact order, as the scalar pass sums them.
+// buffer and are then summed into eight lanes of contacts (lane_sums.hpp), as the scalar pass
+// sums them.
 struct DdArgs {
   const std::uint32_t *ca, *cb;
   const std::uint16_t* cpair;
@@ -343,8 +344,8 @@ inline void close_lanes(const DdSums& s, Partial& a) {
   for (int k = 0; k < 8; ++k) _mm512_store_pd(f[k] + q, cols[k]);
 }
 
-// A full run of kLaneRun contacts from their fields in lanes (contact c0 + q in column q; a
-// short run repeats its last contact, whose copies nothing reads). A fixed trip count leaves
+// A full run of kLaneRun contacts from their fields in lanes (the run's contact q in column q;
+// a short run repeats its last contact, whose copies nothing reads). A fixed trip count leaves
 // the compiler no tail to mask. With kUniform every contact of the run has the same pair of
 // materials, whose constants are then read once instead of once per lane: the same numbers,
 // so the same bits.

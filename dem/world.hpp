@@ -27,7 +27,8 @@ const char* to_string(StopReason r);
 // The instruction set of the disk-disk force pass and of the body passes (half-kicks and
 // placement, body_passes.hpp): scalar, or vectorised for AVX2 or AVX-512. Every one gives the
 // same bits (the vector passes are written so that their width cannot change a result, and
-// sum in contact or body order as the scalar ones do); automatic takes AVX-512 where the CPU
+// take their order-dependent sums in the same fixed order as the scalar ones: lane_sums.hpp);
+// automatic takes AVX-512 where the CPU
 // has it and the scalar passes elsewhere (faster than AVX2's vectors, measured on an AMD
 // EPYC). For tests and benchmarks; process-wide.
 enum class KernelIsa : std::uint8_t { automatic, scalar, avx2, avx512 };
