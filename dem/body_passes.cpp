@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "dem/lane_sums.hpp"
+#include "dem/rotation.hpp"
 #include "dem/transpose8.hpp"
 #include "dem/world.hpp"
 
@@ -224,6 +225,56 @@ inline PlaceCheck place_centred_scalar(const BodyArrays& B, DiskRecord* __restri
   return c;
 }
 
+// The rotations of bodies [b0, b0 + n) into c and s (n <= kBlock). An angle beyond the plain
+// reduction's range (rarely, if ever) is reduced exactly first, the same on every lane.
+[[gnu::always_inline]] inline void rotations(const double* __restrict a, std::size_t n, double* __restrict c,
+                                             double* __restrict s) {
+#pragma omp simd
+  for (std::size_t k = 0; k < n; ++k) {
+    const SinCos r = sin_cos(a[k]);
+    s[k] = r.s, c[k] = r.c;
+  }
+  unsigned big = 0;
+  for (std::size_t k = 0; k < n; ++k) big |= std::fabs(a[k]) > kMaxReducedAngle;
+  if (big)
+    for (std::size_t k = 0; k < n; ++k)
+      if (std::fabs(a[k]) > kMaxReducedAngle) {
+        const SinCos r = sin_cos_any(a[k]);
+        s[k] = r.s, c[k] = r.c;
+      }
+}
+
+// Elements [e, e1) of bodies from bb on, whose rotations are c[b - bb], s[b - bb].
+inline void place_rotated_scalar(const BodyArrays& B, DiskRecord* __restrict disk, const ElementLayout& L,
+                                 std::size_t bb, std::size_t e, std::size_t e1, const double* c, const double* s,
+                                 const Domain& box, PlaceCheck& chk) {
+  for (; e < e1; ++e) {
+    const std::uint32_t b = L.body[e];
+    const double cb = c[b - bb], sb = s[b - bb], lx = L.lx[e], ly = L.ly[e];
+    const double x = B.x[b] + (cb * lx - sb * ly), y = B.y[b] + (sb * lx + cb * ly);
+    DiskRecord& d = disk[e];
+    d.x = x, d.y = y, d.bx = B.x[b], d.by = B.y[b], d.vx = B.vx[b], d.vy = B.vy[b], d.w = B.w[b];
+    const double dx = x - L.xref[e], dy = y - L.yref[e];
+    chk.max_disp2 = std::max(chk.max_disp2, dx * dx + dy * dy);
+    chk.any_out |= !(x >= box.xmin && x <= box.xmax && y >= box.ymin && y <= box.ymax);
+  }
+}
+
+// Bodies [b0, b1) a block at a time: their rotations, then their elements by `elements`
+// (the block's first body, its count of bodies, its elements [e, e1), the rotations).
+template <class Elements>
+[[gnu::always_inline]] inline PlaceCheck place_rotated_body(const BodyArrays& B, std::size_t b0, std::size_t b1,
+                                                            const ElementLayout& L, Elements elements) {
+  PlaceCheck chk;
+  alignas(64) double c[kBlock], s[kBlock];
+  for (std::size_t bb = b0; bb < b1; bb += kBlock) {
+    const std::size_t n = std::min(kBlock, b1 - bb);
+    rotations(B.a + bb, n, c, s);
+    elements(bb, n, L.first[bb], L.first[bb + n], c, s, chk);
+  }
+  return chk;
+}
+
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
 #define REGOLITH_BODY_CLONES 1
 // Eight bodies' fields, field-major, turned into their disks' eight records; the radius
@@ -255,6 +306,72 @@ inline PlaceCheck place_centred_scalar(const BodyArrays& B, DiskRecord* __restri
   _mm512_store_pd(lane, m);
   PlaceCheck c{*std::max_element(lane, lane + 8), in != 0xFF};
   return place_centred_scalar(B, disk, b, b1, e, xref, yref, box, c);
+}
+// Values f[0, 8) (those of mask kb) in the order of lane: lane q takes f[lane[q]].
+[[gnu::target("arch=x86-64-v4"), gnu::always_inline]] inline __m512d in_lanes(__m512i lane, __mmask8 kb, const double* f) {
+  return _mm512_maskz_permutexvar_pd(0xFF, lane, _mm512_maskz_loadu_pd(kb, f));  // maskz: see place_v4
+}
+struct RotatedV4 {
+  const BodyArrays& B;
+  DiskRecord* disk;
+  const ElementLayout& L;
+  const Domain& box;
+  // Not inlined: the block loop that calls it is written for any target (one call per block).
+  // The last group of fewer than eight is masked rather than left to a scalar loop: GCC 12
+  // compiles that loop's rotation, inlined here, to fused multiply-adds (vfmaddsub) in spite
+  // of -ffp-contract=off, which moved a last bit.
+  [[gnu::target("arch=x86-64-v4")]] void operator()(std::size_t bb, std::size_t nb, std::size_t e, std::size_t e1,
+                                                    const double* c, const double* s, PlaceCheck& chk) const {
+    const double* __restrict px = B.x;
+    const double* __restrict py = B.y;
+    const double* __restrict pvx = B.vx;
+    const double* __restrict pvy = B.vy;
+    const double* __restrict pw = B.w;
+    const std::uint32_t* __restrict body = L.body;
+    __m512d m = _mm512_setzero_pd();
+    __mmask8 out = 0;
+    const __m512d x0 = _mm512_set1_pd(box.xmin), x1 = _mm512_set1_pd(box.xmax);
+    const __m512d y0 = _mm512_set1_pd(box.ymin), y1 = _mm512_set1_pd(box.ymax);
+    const __m512d zero = _mm512_setzero_pd();
+    for (; e < e1; e += 8) {
+      const std::size_t n = std::min<std::size_t>(8, e1 - e);
+      const __mmask8 k = static_cast<__mmask8>((1u << n) - 1);
+      // Eight elements belong to at most eight bodies in a row, from the first one's: their
+      // fields are one load each, put in the elements' lanes by a permutation.
+      const std::size_t lo = body[e];
+      const __mmask8 kb = static_cast<__mmask8>((1u << std::min<std::size_t>(8, bb + nb - lo)) - 1);
+      const __m512i lane = _mm512_maskz_cvtepu32_epi64(
+          0xFF,
+          _mm256_sub_epi32(_mm256_maskz_loadu_epi32(k, body + e), _mm256_set1_epi32(static_cast<int>(lo))));
+      const __m512d bx = in_lanes(lane, kb, px + lo), by = in_lanes(lane, kb, py + lo);
+      const __m512d cb = in_lanes(lane, kb, c + (lo - bb)), sb = in_lanes(lane, kb, s + (lo - bb));
+      const __m512d lx = _mm512_maskz_loadu_pd(k, L.lx + e), ly = _mm512_maskz_loadu_pd(k, L.ly + e);
+      const __m512d x = _mm512_add_pd(bx, _mm512_sub_pd(_mm512_mul_pd(cb, lx), _mm512_mul_pd(sb, ly)));
+      const __m512d y = _mm512_add_pd(by, _mm512_add_pd(_mm512_mul_pd(sb, lx), _mm512_mul_pd(cb, ly)));
+      const __m512d cols[8] = {x,  y, zero, bx, by, in_lanes(lane, kb, pvx + lo), in_lanes(lane, kb, pvy + lo),
+                               in_lanes(lane, kb, pw + lo)};
+      __m512d rows[8];
+      transpose8(cols, rows);
+      for (std::size_t q = 0; q < n; ++q) _mm512_mask_store_pd(&disk[e + q].x, 0xFB, rows[q]);
+      const __m512d dx = _mm512_sub_pd(x, _mm512_maskz_loadu_pd(k, L.xref + e));
+      const __m512d dy = _mm512_sub_pd(y, _mm512_maskz_loadu_pd(k, L.yref + e));
+      m = _mm512_mask_max_pd(m, k, _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), m);
+      const __mmask8 in = _mm512_cmp_pd_mask(x, x0, _CMP_GE_OQ) & _mm512_cmp_pd_mask(x, x1, _CMP_LE_OQ) &
+                          _mm512_cmp_pd_mask(y, y0, _CMP_GE_OQ) & _mm512_cmp_pd_mask(y, y1, _CMP_LE_OQ);
+      out |= static_cast<__mmask8>(k & ~in);
+    }
+    alignas(64) double lanes[8];
+    _mm512_store_pd(lanes, m);
+    chk.max_disp2 = std::max(chk.max_disp2, *std::max_element(lanes, lanes + 8));
+    chk.any_out |= out != 0;
+  }
+};
+// Elements eight at a time: their bodies' fields and rotations, the offsets rotated, and the
+// eight records written through the transpose, with the check on the same registers (as
+// place_v4).
+[[gnu::target("arch=x86-64-v4")]] PlaceCheck place_rotated_v4(const BodyArrays& B, DiskRecord* disk, std::size_t b0,
+                                                              std::size_t b1, const ElementLayout& L, const Domain& box) {
+  return place_rotated_body(B, b0, b1, L, RotatedV4{B, disk, L, box});
 }
 [[gnu::target("arch=x86-64-v4")]] void first_v4(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1,
                                                 HalfKickSums& s) {
@@ -293,6 +410,18 @@ PlaceCheck place_centred(const BodyArrays& B, DiskRecord* disk, std::size_t b0, 
   if (kernel_isa() == KernelIsa::avx512) return place_v4(B, disk, b0, b1, e0, xref, yref, box);
 #endif
   return place_centred_scalar(B, disk, b0, b1, e0, xref, yref, box);
+}
+
+PlaceCheck place_rotated(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, const ElementLayout& L,
+                         const Domain& box) {
+#ifdef REGOLITH_BODY_CLONES
+  if (kernel_isa() == KernelIsa::avx512) return place_rotated_v4(B, disk, b0, b1, L, box);
+#endif
+  const auto scalar = [&](std::size_t bb, std::size_t, std::size_t e, std::size_t e1, const double* c, const double* s,
+                          PlaceCheck& chk) {
+    place_rotated_scalar(B, disk, L, bb, e, e1, c, s, box, chk);
+  };
+  return place_rotated_body(B, b0, b1, L, scalar);
 }
 
 void second_half_kick(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s) {

@@ -64,4 +64,22 @@ struct Domain {
 PlaceCheck place_centred(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, std::size_t e0,
                          const double* xref, const double* yref, const Domain& box);
 
+// Where each element sits on its body: elements [first[b], first[b + 1]) are body b's, element
+// e belongs to body[e], at offset (lx[e], ly[e]) from the body's centre at angle 0, and had its
+// centre at (xref[e], yref[e]) at the last rebuild.
+struct ElementLayout {
+  const std::uint32_t* __restrict first;
+  const std::uint32_t* __restrict body;
+  const double* __restrict lx;
+  const double* __restrict ly;
+  const double* __restrict xref;
+  const double* __restrict yref;
+};
+
+// Bodies [b0, b1) of any shape: each element's record takes its place x = X + R(a) l
+// (rotation.hpp: the same bits in every lane) and its body's position and velocity. A body's
+// single disk at its centre lands exactly on it, as place_centred puts it.
+PlaceCheck place_rotated(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, const ElementLayout& L,
+                         const Domain& box);
+
 }  // namespace dem

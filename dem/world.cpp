@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "dem/geometry.hpp"
+#include "dem/rotation.hpp"
 
 namespace dem {
 namespace {
@@ -832,70 +833,21 @@ void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
 }
 
 void World::place_elements(std::size_t chunk, std::size_t b0, std::size_t b1) {
+  const Domain box{def_.xmin, def_.xmax, def_.ymin, def_.ymax};
+  const std::uint32_t e_first = belem_[b0], e_last = belem_[b1];
+  const PlaceCheck c = chunk < centred_chunk_.size() && centred_chunk_[chunk]
+                           ? place_centred(body_arrays(), disk_.data(), b0, b1, e_first, ex_xref_.data(), ex_yref_.data(), box)
+                           : place_rotated(body_arrays(), disk_.data(), b0, b1,
+                                           {belem_.data(), ex_body_.data(), ex_lx_.data(), ex_ly_.data(), ex_xref_.data(),
+                                            ex_yref_.data()},
+                                           box);
   int bad = -1;
-  const double xmin = def_.xmin, xmax = def_.xmax, ymin = def_.ymin, ymax = def_.ymax;
-  DiskRecord* __restrict disk = disk_.data();
-  const double* __restrict lx = ex_lx_.data();
-  const double* __restrict ly = ex_ly_.data();
-  const double* __restrict xr = ex_xref_.data();
-  const double* __restrict yr = ex_yref_.data();
-  // Local pointers: through the members, every store to a record would reload them.
-  const std::uint32_t* __restrict belem = belem_.data();
-  const double* __restrict px = bx_.data();
-  const double* __restrict py = by_.data();
-  const double* __restrict pa = ba_.data();
-  const double* __restrict pvx = bvx_.data();
-  const double* __restrict pvy = bvy_.data();
-  const double* __restrict pw = bw_.data();
-  const std::uint32_t e_first = belem[b0], e_last = belem[b1];
-  if (chunk < centred_chunk_.size() && centred_chunk_[chunk]) {
-    const PlaceCheck c = place_centred(body_arrays(), disk, b0, b1, e_first, xr, yr, {xmin, xmax, ymin, ymax});
-    // A centred chunk's disks are where its bodies are, in the same order.
-    if (c.any_out)
-      for (std::uint32_t e = e_first; e < e_last && bad < 0; ++e) {
-        const double x = px[b0 + (e - e_first)], y = py[b0 + (e - e_first)];
-        if (!(x >= xmin && x <= xmax && y >= ymin && y <= ymax)) bad = static_cast<int>(e);
-      }
-    partial_[chunk].max_disp2 = c.max_disp2;
-    partial_[chunk].bad = bad;
-    return;
-  }
-  for (std::size_t b = b0; b < b1; ++b) {
-    const std::uint32_t e0 = belem[b], e1 = belem[b + 1];
-    const double x = px[b], y = py[b], vx = pvx[b], vy = pvy[b], w = pw[b];
-    if (e1 == e0 + 1 && lx[e0] == 0.0 && ly[e0] == 0.0) {
-      disk[e0] = {x, y, disk[e0].r, x, y, vx, vy, w};
-    } else if (e1 > e0) {
-      const double c = std::cos(pa[b]), s = std::sin(pa[b]);
-      for (std::uint32_t e = e0; e < e1; ++e)
-        disk[e] = {x + c * lx[e] - s * ly[e], y + s * lx[e] + c * ly[e], disk[e].r, x, y, vx, vy, w};
+  if (c.any_out)
+    for (std::uint32_t e = e_first; e < e_last && bad < 0; ++e) {
+      const double x = disk_[e].x, y = disk_[e].y;
+      if (!(x >= box.xmin && x <= box.xmax && y >= box.ymin && y <= box.ymax)) bad = static_cast<int>(e);
     }
-  }
-  // Displacements since the last rebuild and the domain check, over the chunk's elements,
-  // in two interleaved halves: one running maximum waited on its own last result (30 % of
-  // this function). A maximum is the same in any order.
-  const auto disp2 = [&](std::uint32_t e) {
-    const double dx = disk[e].x - xr[e], dy = disk[e].y - yr[e];
-    return dx * dx + dy * dy;
-  };
-  const auto outside = [&](std::uint32_t e) {
-    const double x = disk[e].x, y = disk[e].y;
-    return !(x >= xmin && x <= xmax && y >= ymin && y <= ymax);
-  };
-  double m0 = 0, m1 = 0;
-  bool any_out = false;
-  std::uint32_t e = e_first;
-  for (; e + 1 < e_last; e += 2) {
-    m0 = std::max(m0, disp2(e));
-    m1 = std::max(m1, disp2(e + 1));
-    any_out |= outside(e);
-    any_out |= outside(e + 1);
-  }
-  if (e < e_last) m0 = std::max(m0, disp2(e)), any_out |= outside(e);
-  if (any_out)
-    for (e = e_first; e < e_last && bad < 0; ++e)
-      if (outside(e)) bad = static_cast<int>(e);
-  partial_[chunk].max_disp2 = std::max(m0, m1);
+  partial_[chunk].max_disp2 = c.max_disp2;
   partial_[chunk].bad = bad;
 }
 
@@ -920,7 +872,7 @@ double World::update_positions(bool& in_domain, int& bad_element, bool bodies_pl
   // Capsules are few: update them in order.
   for (std::size_t k = 0; k < cp_r_.size(); ++k) {
     const std::size_t b = cp_body_[k];
-    const double c = std::cos(ba_[b]), s = std::sin(ba_[b]);
+    const auto [s, c] = sin_cos_any(ba_[b]);  // as the bodies' elements are placed
     cp_ax_[k] = bx_[b] + c * cp_lax_[k] - s * cp_lay_[k];
     cp_ay_[k] = by_[b] + s * cp_lax_[k] + c * cp_lay_[k];
     cp_bx_[k] = bx_[b] + c * cp_lbx_[k] - s * cp_lby_[k];
