@@ -7,6 +7,10 @@
 #include "dem/geometry.hpp"
 #include "dem/world.hpp"
 
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#include <immintrin.h>
+#endif
+
 namespace dem {
 namespace {
 
@@ -33,6 +37,57 @@ void fit_keep(std::vector<T>& v, std::size_t n) {
   if (n > v.capacity()) v.reserve(n + n / 8);
   v.resize(n);
 }
+
+// The candidates of one run of cells for element i (centre xi, yi; radius plus skin ri; body
+// bi): each k in [k0, k1) whose element j = items[k] is after i, of another body and within
+// reach is written to out, in run order. Returns how many. `out` has room for k1 - k0 + 8.
+struct CellRun {
+  const std::uint32_t* __restrict items;
+  const double* __restrict x;
+  const double* __restrict y;
+  const double* __restrict r;
+  const std::uint32_t* __restrict body;
+};
+inline std::size_t run_candidates(const CellRun& g, std::uint32_t k0, std::uint32_t k1, std::uint32_t i, double xi,
+                                  double yi, double ri, std::uint32_t bi, std::uint32_t* __restrict out) {
+  std::size_t m = 0;
+  for (std::uint32_t k = k0; k < k1; ++k) {
+    const std::uint32_t j = g.items[k];
+    const double dx = g.x[k] - xi, dy = g.y[k] - yi, reach = ri + g.r[k];
+    out[m] = j;
+    m += (j > i) & (g.body[k] != bi) & (dx * dx + dy * dy < reach * reach);
+  }
+  return m;
+}
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define REGOLITH_SCAN_CLONES 1
+// Eight at a time, the kept ones packed to the front of a register and stored whole (a
+// compressing store straight to memory is slow on some CPUs). The same test on the same
+// numbers, so the same candidates.
+[[gnu::target("arch=x86-64-v4")]] std::size_t run_candidates_v4(const CellRun& g, std::uint32_t k0, std::uint32_t k1,
+                                                                std::uint32_t i, double xi, double yi, double ri,
+                                                                std::uint32_t bi, std::uint32_t* __restrict out) {
+  std::size_t m = 0;
+  const __m512d vx = _mm512_set1_pd(xi), vy = _mm512_set1_pd(yi), vr = _mm512_set1_pd(ri);
+  const __m256i vi = _mm256_set1_epi32(static_cast<int>(i)), vb = _mm256_set1_epi32(static_cast<int>(bi));
+  for (std::uint32_t k = k0; k < k1; k += 8) {
+    const __mmask8 in = static_cast<__mmask8>((1u << std::min<std::uint32_t>(8, k1 - k)) - 1);
+    const __m256i j = _mm256_maskz_loadu_epi32(in, g.items + k);
+    const __m512d dx = _mm512_sub_pd(_mm512_maskz_loadu_pd(in, g.x + k), vx);
+    const __m512d dy = _mm512_sub_pd(_mm512_maskz_loadu_pd(in, g.y + k), vy);
+    const __m512d reach = _mm512_add_pd(vr, _mm512_maskz_loadu_pd(in, g.r + k));
+    // Unsigned j > i; the bodies differ; the centres are within reach.
+    __mmask8 keep = _mm256_mask_cmpgt_epu32_mask(in, j, vi);
+    keep = _mm256_mask_cmpneq_epu32_mask(keep, _mm256_maskz_loadu_epi32(in, g.body + k), vb);
+    keep = _mm512_mask_cmp_pd_mask(keep, _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                                   _mm512_mul_pd(reach, reach), _CMP_LT_OQ);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + m), _mm256_maskz_compress_epi32(keep, j));
+    m += static_cast<std::size_t>(__builtin_popcount(keep));
+  }
+  return m;
+}
+#endif
 
 }  // namespace
 
@@ -81,15 +136,27 @@ void World::rebuild() {
 
   // Counting sort of the elements into cells; within a cell, elements keep index order.
   const std::size_t ncell = static_cast<std::size_t>(nx_) * static_cast<std::size_t>(ny_);
+  std::vector<std::uint32_t> cell(ne);  // each element's
+  for (std::size_t e = 0; e < ne; ++e) cell[e] = cell_of(disk[e].x, disk[e].y);
   cell_start_.assign(ncell + 1, 0);
-  for (std::size_t e = 0; e < ne; ++e) ++cell_start_[cell_of(disk[e].x, disk[e].y) + 1];
+  for (std::size_t e = 0; e < ne; ++e) ++cell_start_[cell[e] + 1];
   for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
   cell_items_.resize(ne);
   {
     std::vector<std::uint32_t>& fill = count_;
     fill.assign(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t e = 0; e < ne; ++e) cell_items_[fill[cell_of(disk[e].x, disk[e].y)]++] = static_cast<std::uint32_t>(e);
+    for (std::size_t e = 0; e < ne; ++e) cell_items_[fill[cell[e]]++] = static_cast<std::uint32_t>(e);
   }
+  // The elements' centres, radii and bodies in cell order: the scan streams through them.
+  std::vector<double> gx(ne), gy(ne), gr(ne);
+  std::vector<std::uint32_t> gb(ne);
+  for (std::size_t k = 0; k < ne; ++k) {
+    const std::uint32_t e = cell_items_[k];
+    gx[k] = disk[e].x, gy[k] = disk[e].y, gr[k] = disk[e].r, gb[k] = ex_body_[e];
+  }
+  bool any_frozen = false;
+  for (const std::uint8_t f : bfix_) any_frozen |= (f & kFrozen) != 0;
+  const bool any_bonds = !partner_begin_.empty();
 
   // Keep the old list for the history merge.
   std::swap(old_a_, ct_a_);
@@ -99,23 +166,43 @@ void World::rebuild() {
   const std::size_t old_dd = n_dd_;
 
   // Disk-disk candidates: j > i in the 3x3 block of cells, other body, gap below the skin.
-  const auto scan = [&](std::size_t i, auto&& emit) {
-    const std::uint32_t cell = cell_of(disk[i].x, disk[i].y);
-    const int cx = static_cast<int>(cell % static_cast<std::uint32_t>(nx_));
-    const int cy = static_cast<int>(cell / static_cast<std::uint32_t>(nx_));
+  // The three cells of a row are consecutive in cell order, so each row is one run of the
+  // arrays above, tested without branches (run_candidates: the test's outcome is as good as
+  // random, and a branch on it was mispredicted about half the time), eight at a time under
+  // AVX-512. Two frozen bodies make no contact, nor do two bonded
+  // ones: those are rare, and taken out afterwards.
+  const CellRun run{cell_items_.data(), gx.data(), gy.data(), gr.data(), gb.data()};
+  const std::uint32_t* __restrict start = cell_start_.data();
+  const std::uint32_t* __restrict ebody = ex_body_.data();
+#ifdef REGOLITH_SCAN_CLONES
+  const bool v4 = kernel_isa() == KernelIsa::avx512;
+#endif
+  const auto scan = [&](std::size_t i, std::vector<std::uint32_t>& f) {
+    const int cx = static_cast<int>(cell[i] % static_cast<std::uint32_t>(nx_));
+    const int cy = static_cast<int>(cell[i] / static_cast<std::uint32_t>(nx_));
     const double xi = disk[i].x, yi = disk[i].y, ri = disk[i].r + skin_;
-    const std::uint32_t bi = ex_body_[i];
-    const bool frozen_i = bfix_[bi] & kFrozen;  // two frozen bodies make no contact
-    for (int y = std::max(0, cy - 1); y <= std::min(ny_ - 1, cy + 1); ++y)
-      for (int x = std::max(0, cx - 1); x <= std::min(nx_ - 1, cx + 1); ++x) {
-        const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(x);
-        for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
-          const std::uint32_t j = cell_items_[k];
-          if (j <= i || ex_body_[j] == bi || (frozen_i && (bfix_[ex_body_[j]] & kFrozen)) || bonded(bi, ex_body_[j])) continue;
-          const double dx = disk[j].x - xi, dy = disk[j].y - yi, reach = ri + disk[j].r;
-          if (dx * dx + dy * dy < reach * reach) emit(j);
-        }
+    const std::uint32_t bi = ebody[i];
+    const std::size_t first = f.size();
+    const std::size_t row0 = static_cast<std::size_t>(std::max(0, cx - 1)), row1 = static_cast<std::size_t>(std::min(nx_ - 1, cx + 1));
+    for (int y = std::max(0, cy - 1); y <= std::min(ny_ - 1, cy + 1); ++y) {
+      const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_);
+      const std::uint32_t k0 = start[c + row0], k1 = start[c + row1 + 1];
+      const std::size_t n0 = f.size();
+      f.resize(n0 + (k1 - k0) + 8);
+      const auto ii = static_cast<std::uint32_t>(i);
+#ifdef REGOLITH_SCAN_CLONES
+      if (v4) {
+        f.resize(n0 + run_candidates_v4(run, k0, k1, ii, xi, yi, ri, bi, f.data() + n0));
+        continue;
       }
+#endif
+      f.resize(n0 + run_candidates(run, k0, k1, ii, xi, yi, ri, bi, f.data() + n0));
+    }
+    if (any_frozen || any_bonds) {
+      const bool frozen_i = bfix_[bi] & kFrozen;
+      const auto gone = [&](std::uint32_t j) { return (frozen_i && (bfix_[ebody[j]] & kFrozen)) || bonded(bi, ebody[j]); };
+      f.erase(std::remove_if(f.begin() + static_cast<std::ptrdiff_t>(first), f.end(), gone), f.end());
+    }
   };
   // One scan per element: each chunk keeps its rows (sorted by j) until the list's size is
   // known. Row starts of the new disk-disk list (scratch: the list is grouped by element).
@@ -126,7 +213,7 @@ void World::rebuild() {
     std::vector<std::uint32_t>& f = found[k];
     for (std::size_t i = e0; i < e1; ++i) {
       const std::size_t first = f.size();
-      scan(i, [&](std::uint32_t j) { f.push_back(j); });
+      scan(i, f);
       std::sort(f.begin() + static_cast<std::ptrdiff_t>(first), f.end());
       row[i + 1] = static_cast<std::uint32_t>(f.size() - first);
     }

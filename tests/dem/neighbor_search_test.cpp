@@ -34,20 +34,34 @@ World random_scene(std::uint64_t seed, int n, double skin, bool clumps, bool lat
   return w;
 }
 
+// On every instruction set the scan has (it tests eight candidates at a time under AVX-512),
+// and with a third of the bodies frozen in one scene of each kind (two frozen bodies make no
+// pair).
 TEST(NeighbourSearch, GridEqualsBruteForceOnRandomScenes) {
-  for (std::uint64_t seed : {1u, 2u, 3u})
-    for (bool clumps : {false, true})
-      for (double skin : {1e-5, 2e-4, 1e-3}) {
-        World w = random_scene(seed, 1500, skin, clumps);
-        w.prepare();
-        auto grid = w.neighbour_pairs();
-        auto brute = w.brute_force_pairs();
-        std::sort(grid.begin(), grid.end());
-        ASSERT_FALSE(brute.empty());
-        EXPECT_EQ(grid, brute) << "seed " << seed << " skin " << skin << " clumps " << clumps;
-        // Disks of one clump never pair.
-        for (const auto& [i, j] : grid) EXPECT_NE(w.element_body()[i], w.element_body()[j]);
-      }
+  for (const KernelIsa isa : {KernelIsa::scalar, KernelIsa::avx512}) {
+    if (!kernel_isa_supported(isa)) continue;
+    set_kernel_isa(isa);
+    for (std::uint64_t seed : {1u, 2u, 3u})
+      for (bool clumps : {false, true})
+        for (double skin : {1e-5, 2e-4, 1e-3}) {
+          World w = random_scene(seed, 1500, skin, clumps);
+          if (seed == 2) {
+            std::vector<int> frozen;
+            for (int b = 0; b < w.body_count(); b += 3) frozen.push_back(b);
+            w.freeze(frozen);
+          }
+          w.prepare();
+          auto grid = w.neighbour_pairs();
+          auto brute = w.brute_force_pairs();
+          std::sort(grid.begin(), grid.end());
+          ASSERT_FALSE(brute.empty());
+          EXPECT_EQ(grid, brute) << "seed " << seed << " skin " << skin << " clumps " << clumps << " instruction set "
+                                 << static_cast<int>(isa);
+          // Disks of one clump never pair.
+          for (const auto& [i, j] : grid) EXPECT_NE(w.element_body()[i], w.element_body()[j]);
+        }
+  }
+  set_kernel_isa(KernelIsa::automatic);
 }
 
 TEST(NeighbourSearch, StillExactAfterMotionAndRebuilds) {
