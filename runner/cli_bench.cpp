@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "dem/scenes/bed.hpp"
 #include "dem/scenes/packing.hpp"
 #include "runner/bed_csv.hpp"
 #include "runner/cli.hpp"
@@ -18,7 +19,8 @@ namespace runner {
 namespace {
 
 struct BenchOptions {
-  std::string bed;         // a bed given as CSV instead of the built ones
+  std::string bed;         // a bed given as CSV, or a cached .bed, instead of the built ones
+  bool law_given = false;  // any of --kn .. --gravity on the command line
   std::string export_bed;  // write the built bed as CSV
   long long steps = 0;     // 0: element_steps / elements
   dem::MaterialDef material;
@@ -30,6 +32,7 @@ struct BenchOptions {
   std::string format = "table";
   std::uint64_t seed = 1;
   std::string isa = "auto";
+  double skin = 0;  // m; 0 = the world's own (automatic unless the bed fixed one)
 };
 
 struct BenchRow {
@@ -48,6 +51,9 @@ struct BenchRow {
   std::string isa;
   double dt = 0, critical_dt = 0;
 };
+
+// A bed of the bed cache (KEY.bed, as regolith wheel and regolith run keep them), not a CSV.
+bool cached_bed_file(const std::string& path) { return path.size() > 4 && path.compare(path.size() - 4, 4, ".bed") == 0; }
 
 double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
@@ -84,7 +90,7 @@ void run_bench(const BenchOptions& opt) {
   };
   std::vector<Source> sources;
   if (!opt.bed.empty()) {
-    sources.push_back({0, "given"});
+    sources.push_back({0, cached_bed_file(opt.bed) ? "cached" : "given"});
   } else {
     for (int n : opt.elements)
       for (const std::string& shape : shapes) sources.push_back({n, shape});
@@ -95,6 +101,13 @@ void run_bench(const BenchOptions& opt) {
     const std::string& shape = src.shape;
     const double t0 = now();
     const dem::World built = [&] {
+      if (cached_bed_file(opt.bed)) {
+        if (opt.law_given)
+          throw std::invalid_argument("--bed " + opt.bed +
+                                      " is a settled bed of the bed cache, which carries its own materials, gravity and step: "
+                                      "--kn, --kt-ratio, --damping-ratio, --mu, --density, --dt and --gravity apply to a CSV bed");
+        return dem::World::load(dem::scenes::Bed::load(read_file(opt.bed)).world);
+      }
       if (!opt.bed.empty()) {
         dem::scenes::GivenBedSpec spec;
         spec.material = opt.material;
@@ -124,6 +137,7 @@ void run_bench(const BenchOptions& opt) {
       TbbExecutor ex(t);
       w.set_executor(&ex);
       w.keep_contact_forces(false);  // as a wheel drive steps: nothing here reads them
+      if (opt.skin > 0) w.set_skin(opt.skin);
       const long long rebuilds0 = w.counters().rebuilds;
       w.run(5);  // warm the caches and the thread pool
       const double t1 = now();
@@ -214,12 +228,20 @@ void add_bench_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--format", opt->format, "table or json")->check(CLI::IsMember({"table", "json"}));
   cmd->add_option("--steps", opt->steps, "steps per measurement (default: --element-steps / elements)")->check(CLI::PositiveNumber);
+  cmd->add_option("--skin", opt->skin,
+                  "Verlet skin, m (0 = automatic: from the fastest element's speed at each rebuild, 0.05-0.4 x the smallest "
+                  "radius); every skin gives the same motion, and a wider one trades rebuilds for candidate pairs")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_option("--export-bed", opt->export_bed, "write the built bed's disks as CSV (x,y,radius,body), to run the same bed elsewhere");
   auto* bed = cmd->add_option("--bed", opt->bed,
                               "measure on this bed instead: CSV of x,y,radius[,body] in m (walls left, right and below at its "
-                              "bounding box; one material for grains and walls, from the flags below)");
+                              "bounding box; one material for grains and walls, from the flags below), or a settled bed of the "
+                              "bed cache, KEY.bed (the bed a wheel job drives on, with its own materials, gravity and step: "
+                              "regolith wheel --format json names its bed_key)");
+  std::vector<CLI::Option*> law;
   const auto given = [&](const char* name, double& v, const char* help) {
-    cmd->add_option(name, v, help)->needs(bed)->capture_default_str();
+    law.push_back(cmd->add_option(name, v, help)->needs(bed)->capture_default_str());
   };
   given("--kn", opt->material.kn, "with --bed: normal stiffness, N/m per m");
   given("--kt-ratio", opt->kt_ratio, "with --bed: tangential / normal stiffness");
@@ -228,7 +250,8 @@ void add_bench_command(CLI::App& app) {
   given("--density", opt->material.density, "with --bed: grain density, kg/m^3 (disk masses: rho pi r^2 per m)");
   given("--dt", opt->dt, "with --bed: time step, s (0: 0.2 of the critical step)");
   given("--gravity", opt->gravity, "with --bed: gravity, m/s^2 downwards");
-  cmd->callback([opt] {
+  cmd->callback([opt, law] {
+    for (const CLI::Option* o : law) opt->law_given |= o->count() > 0;
     opt->material.damping_ratio_t = opt->material.damping_ratio;
     run_bench(*opt);
   });

@@ -79,6 +79,18 @@ TEST(Cli, BedImportSettlesAGivenBedAndTheWheelChecksItsLength) {
   EXPECT_NE(r.out.find("\"pack_steps\":0,"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("\"settled\":true"), std::string::npos) << r.out;
   EXPECT_TRUE(std::filesystem::exists(saved));
+  // The saved bed is what bench measures with --bed KEY.bed: its own materials and step, the
+  // same bits on every thread count; the contact flags, which it does not take, are refused.
+  Result b = run("bench --bed " + saved + " --threads 1,2 --steps 200 --format json");
+  ASSERT_EQ(b.code, 0) << b.out;
+  EXPECT_NE(b.out.find("\"shape\":\"cached\""), std::string::npos) << b.out;
+  EXPECT_NE(b.out.find("\"elements\":1000,"), std::string::npos) << b.out;
+  const auto h1 = b.out.find("\"state_hash\":\""), h2 = b.out.find("\"state_hash\":\"", h1 + 1);
+  ASSERT_NE(h2, std::string::npos);
+  EXPECT_EQ(b.out.substr(h1 + 14, 16), b.out.substr(h2 + 14, 16));
+  b = run("bench --bed " + saved + " --kn 1e8 --steps 10", true);
+  EXPECT_NE(b.code, 0);
+  EXPECT_NE(b.out.find("carries its own materials, gravity and step"), std::string::npos) << b.out;
   const auto key = [](const std::string& out) { return out.substr(out.find("\"key\":\"") + 7, 16); };
   const Result same = run("bed --bed-csv " + csv + " --threads 2 --format json");
   ASSERT_EQ(same.code, 0) << same.out;
