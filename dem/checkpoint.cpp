@@ -15,9 +15,10 @@ namespace {
 
 constexpr char kMagic[8] = {'R', 'G', 'L', 'T', 'H', 'C', 'K', 'P'};
 // 2: bonds. 3: no gather lists (bodies add their contacts as they come), and the contacts'
-// forces only where they were kept (World::keep_contact_forces). Format 2 was written by
-// physics version 2 at most, which this engine no longer resumes.
-constexpr std::uint32_t kFormat = 3;
+// forces only where they were kept (World::keep_contact_forces). 4: the disk-capsule pairs'
+// own skin. Formats 2 and 3 were written by physics version 2 (format 3 also, briefly, by
+// physics 3), which this engine no longer resumes.
+constexpr std::uint32_t kFormat = 4;
 
 void put_material(ByteWriter& w, const MaterialDef& m) {
   w.str(m.name);
@@ -129,7 +130,7 @@ std::vector<std::uint8_t> World::save() const {
   w.pod<std::uint64_t>(n_dd_);
   for (bool b : {prepared_, balance_started_, forces_valid_, need_rebuild_, rolling_on_, contact_forces_kept_})
     w.pod<std::uint8_t>(b);
-  for (double v : {dt_, dt_crit_, skin_, growth_, time_, energy_offset_, energy_floor_, energy_min_, bond_elastic_}) w.pod(v);
+  for (double v : {dt_, dt_crit_, skin_, skin_cap_, growth_, time_, energy_offset_, energy_floor_, energy_min_, bond_elastic_}) w.pod(v);
   w.pod<std::int32_t>(substeps_);
   w.pod(energy_);
   w.pod(counters_);
@@ -188,7 +189,7 @@ World World::load(std::span<const std::uint8_t> bytes) {
   w.n_dd_ = r.pod<std::uint64_t>();
   for (bool* b : {&w.prepared_, &w.balance_started_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_}) *b = r.flag();
   w.contact_forces_kept_ = r.flag();
-  for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_, &w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_min_,
+  for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_, &w.skin_cap_, &w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_min_,
                     &w.bond_elastic_})
     *v = r.pod<double>();
   w.substeps_ = r.pod<std::int32_t>();

@@ -101,22 +101,31 @@ void World::grid_dims(double h) {
   ny_ = std::max(1, static_cast<int>(std::ceil(hgt / h)));
 }
 
-double World::automatic_skin() const {
+World::Skins World::automatic_skin() const {
   double rmin = std::numeric_limits<double>::infinity();
   for (const DiskRecord& d : disk_) rmin = std::min(rmin, d.r);
-  if (!std::isfinite(rmin)) return 1e-3;
-  // The fastest point of any element or capsule end: |v| + |w| x its distance from the centre.
-  double vmax = 0;
+  if (!std::isfinite(rmin)) return {1e-3, 1e-3};
+  // The fastest point of any element, and of any capsule end: |v| + |w| x its distance from
+  // its body's centre.
+  double vdisk = 0, vcap = 0;
   for (std::size_t b = 0; b < bx_.size(); ++b) {
     const double v = std::hypot(bvx_[b], bvy_[b]), w = std::fabs(bw_[b]);
-    double lever = 0;
-    for (std::uint32_t e = belem_[b]; e < belem_[b + 1]; ++e) lever = std::max(lever, std::hypot(ex_lx_[e], ex_ly_[e]));
-    for (std::uint32_t c = bcap_[b]; c < bcap_[b + 1]; ++c)
-      lever = std::max({lever, std::hypot(cp_lax_[c], cp_lay_[c]), std::hypot(cp_lbx_[c], cp_lby_[c])});
-    vmax = std::max(vmax, v + w * lever);
+    if (belem_[b + 1] > belem_[b]) {
+      double lever = 0;
+      for (std::uint32_t e = belem_[b]; e < belem_[b + 1]; ++e) lever = std::max(lever, std::hypot(ex_lx_[e], ex_ly_[e]));
+      vdisk = std::max(vdisk, v + w * lever);
+    }
+    if (bcap_[b + 1] > bcap_[b]) {
+      double lever = 0;
+      for (std::uint32_t c = bcap_[b]; c < bcap_[b + 1]; ++c)
+        lever = std::max({lever, std::hypot(cp_lax_[c], cp_lay_[c]), std::hypot(cp_lbx_[c], cp_lby_[c])});
+      vcap = std::max(vcap, v + w * lever);
+    }
   }
-  const double skin = 2.0 * vmax * dt_ * kSkinSteps;
-  return skin >= kSkinMin * rmin ? std::min(skin, kSkinMax * rmin) : kSkinMin * rmin;  // NaN speeds: the narrow end
+  const auto clamped = [&](double skin) {  // NaN speeds: the narrow end
+    return skin >= kSkinMin * rmin ? std::min(skin, kSkinMax * rmin) : kSkinMin * rmin;
+  };
+  return {clamped(2.0 * vdisk * dt_ * kSkinSteps), clamped((vdisk + vcap) * dt_ * kSkinSteps)};
 }
 
 void World::rebuild() {
@@ -124,7 +133,10 @@ void World::rebuild() {
   const DiskRecord* disk = disk_.data();
   double rmax = 0;
   for (const DiskRecord& d : disk_) rmax = std::max(rmax, d.r);
-  if (def_.skin == 0) skin_ = automatic_skin();
+  if (def_.skin == 0) {
+    const Skins s = automatic_skin();
+    skin_ = s.disks, skin_cap_ = s.capsules;
+  }
   grid_dims(std::max(2.0 * rmax + skin_, 1e-12));
   const auto cell_of = [&](double x, double y) {
     // Clamped as doubles: a far-away (or non-finite) coordinate must not overflow the cast.
@@ -224,7 +236,7 @@ void World::rebuild() {
   // Disk-capsule candidates, in (element, capsule) order.
   std::vector<std::pair<std::uint32_t, std::uint32_t>> caps;
   for (std::size_t k = 0; k < cp_r_.size(); ++k) {
-    const double reach = cp_r_[k] + rmax + skin_;
+    const double reach = cp_r_[k] + rmax + skin_cap_;
     const double x0 = std::min(cp_ax_[k], cp_bx_[k]) - reach, x1 = std::max(cp_ax_[k], cp_bx_[k]) + reach;
     const double y0 = std::min(cp_ay_[k], cp_by_[k]) - reach, y1 = std::max(cp_ay_[k], cp_by_[k]) + reach;
     const std::uint32_t c0 = cell_of(x0, y0), c1 = cell_of(x1, y1);
@@ -237,7 +249,7 @@ void World::rebuild() {
           const std::uint32_t e = cell_items_[q];
           if (ex_body_[e] == cp_body_[k] || bonded(ex_body_[e], cp_body_[k])) continue;
           if ((bfix_[ex_body_[e]] & kFrozen) && (bfix_[cp_body_[k]] & kFrozen)) continue;
-          const double lim = disk[e].r + cp_r_[k] + skin_;
+          const double lim = disk[e].r + cp_r_[k] + skin_cap_;
           if (segment_dist2(disk[e].x, disk[e].y, cp_ax_[k], cp_ay_[k], cp_bx_[k], cp_by_[k]) < lim * lim)
             caps.push_back({e, static_cast<std::uint32_t>(k)});
         }

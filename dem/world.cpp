@@ -546,7 +546,7 @@ std::size_t World::memory_bytes() const {
 void World::set_skin(double skin) {
   if (!(skin >= 0) || !finite(skin)) bad("skin = " + fmt(skin) + " m must be >= 0");
   def_.skin = skin;
-  if (skin == 0) skin_ = 0;  // the next rebuild chooses it
+  if (skin == 0) skin_ = skin_cap_ = 0;  // the next rebuild chooses them
   prepared_ = false;
 }
 
@@ -677,7 +677,7 @@ void World::prepare() {
   if (prepared_) return;
   index_bonds();
   compute_dt();
-  if (def_.skin > 0) skin_ = def_.skin;  // else rebuild() chooses it (automatic_skin)
+  if (def_.skin > 0) skin_ = skin_cap_ = def_.skin;  // else rebuild() chooses them (automatic_skin)
   shrink_storage();
   index_centred_chunks();
   rolling_on_ = false;
@@ -760,14 +760,17 @@ Status World::step() {
                                                    std::to_string(counters_.steps + 1));
   bool in_domain = true;
   int bad_element = -1;
-  const double disp2 = update_positions(in_domain, bad_element, true);
+  const Moved moved = update_positions(in_domain, bad_element, true);
   if (!in_domain) {
     const auto e = static_cast<std::size_t>(bad_element);
     return trip(StopReason::left_domain, "element " + std::to_string(bad_element) + " of body " +
                                              std::to_string(ex_body_[e]) + " left the domain at (" + fmt(disk_[e].x) +
                                              ", " + fmt(disk_[e].y) + ") m at t = " + fmt(time_) + " s");
   }
-  if (need_rebuild_ || std::sqrt(disp2) + growth_ > 0.5 * skin_) rebuild();
+  // A disk-disk gap closes by at most both disks' displacement and growth, a disk-capsule gap
+  // by the disk's and the capsule's.
+  if (need_rebuild_ || moved.element + growth_ > 0.5 * skin_ || moved.element + moved.capsule + growth_ > skin_cap_)
+    rebuild();
   compute_forces(true);
   finish_forces(true);
   reduce_second_half(work, ok);
@@ -859,12 +862,12 @@ void World::write_body_fields() {
     }
 }
 
-double World::update_positions(bool& in_domain, int& bad_element, bool bodies_placed) {
+World::Moved World::update_positions(bool& in_domain, int& bad_element, bool bodies_placed) {
   const std::size_t nb = bx_.size();
   partial_.resize(std::max(partial_.size(), chunk_count(nb)));
   if (!bodies_placed)
     for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) { place_elements(chunk, b0, b1); });
-  double disp2 = 0;
+  double disp2 = 0, cap2 = 0;
   for (std::size_t c = 0; c < chunk_count(nb); ++c) {
     disp2 = std::max(disp2, partial_[c].max_disp2);
     if (partial_[c].bad >= 0 && in_domain) in_domain = false, bad_element = partial_[c].bad;
@@ -877,11 +880,12 @@ double World::update_positions(bool& in_domain, int& bad_element, bool bodies_pl
     cp_ay_[k] = by_[b] + s * cp_lax_[k] + c * cp_lay_[k];
     cp_bx_[k] = bx_[b] + c * cp_lbx_[k] - s * cp_lby_[k];
     cp_by_[k] = by_[b] + s * cp_lbx_[k] + c * cp_lby_[k];
+    // A point of a segment moves by its ends' displacements interpolated: no more than the larger.
     const double da = std::pow(cp_ax_[k] - cp_refx_[2 * k], 2) + std::pow(cp_ay_[k] - cp_refy_[2 * k], 2);
     const double db = std::pow(cp_bx_[k] - cp_refx_[2 * k + 1], 2) + std::pow(cp_by_[k] - cp_refy_[2 * k + 1], 2);
-    disp2 = std::max({disp2, da, db});
+    cap2 = std::max({cap2, da, db});
   }
-  return disp2;
+  return {std::sqrt(disp2), std::sqrt(cap2)};
 }
 
 void World::kick_second_half(std::size_t chunk, std::size_t b0, std::size_t b1) {

@@ -213,14 +213,19 @@ class World {
   void set_dt_safety(double safety);
   // Verlet skin from the next step on, m (0 = automatic, kept if set).
   void set_skin(double skin);
-  // The automatic skin, chosen at every neighbour rebuild: wide enough that the fastest
-  // element or capsule end, at its speed now, takes kSkinSteps steps to cross half of it,
-  // within [kSkinMin, kSkinMax] x the smallest disk radius. A bed at rest takes the narrow
-  // end (fewer candidate pairs to evaluate every step), a fast scene the wide end (fewer
-  // rebuilds). Every skin gives the same forces: the list is rebuilt before any element
-  // has crossed half of it.
+  // The automatic skins, chosen at every neighbour rebuild, within [kSkinMin, kSkinMax] x
+  // the smallest disk radius: the disk-disk pairs' wide enough that the fastest element, at
+  // its speed now, takes kSkinSteps steps to cross half of it; the disk-capsule pairs' wide
+  // enough that the fastest element and the fastest capsule end, closing on each other,
+  // take kSkinSteps steps to cross it. So a fast wheel's capsules widen only their own
+  // pairs' skin, not the grains'. A bed at rest takes the narrow end (fewer candidate pairs
+  // to evaluate every step), a fast scene the wide end (fewer rebuilds). Every skin gives
+  // the same forces: the list is rebuilt before any pair can have closed its skin.
   static constexpr double kSkinSteps = 100, kSkinMin = 0.05, kSkinMax = 0.4;
-  double automatic_skin() const;
+  struct Skins {
+    double disks, capsules;  // m
+  };
+  Skins automatic_skin() const;
   // Turns the energy-growth guard off (e.g. while radii grow, which puts in elastic energy
   // that is not work) and on again; switching it on restarts the energy balance.
   void set_energy_guard(bool on);
@@ -312,7 +317,11 @@ class World {
   void integrate_first_half(double& fixed_work, bool& finite);
   void place_elements(std::size_t chunk, std::size_t b0, std::size_t b1);
   void write_body_fields();  // the body fields of every disk record, from the bodies
-  double update_positions(bool& in_domain, int& bad_element, bool bodies_placed);
+  // The largest displacements since the last rebuild, of an element and of a capsule end, m.
+  struct Moved {
+    double element, capsule;
+  };
+  Moved update_positions(bool& in_domain, int& bad_element, bool bodies_placed);
   void rebuild();
   void compute_forces(bool update_history);
   void index_scatter();
@@ -440,7 +449,8 @@ class World {
   bool keep_contact_forces_ = true;
   bool contact_forces_kept_ = false;  // ct_out_ holds the last force evaluation's
   bool forces_cleared_ = false;  // the first half-kick zeroed bfx_, bfy_, btq_ after using them
-  double dt_ = 0, dt_crit_ = 0, skin_ = 0;  // skin_: the one the contact list was built with
+  // skin_, skin_cap_: those the contact list's disk-disk and disk-capsule pairs were built with.
+  double dt_ = 0, dt_crit_ = 0, skin_ = 0, skin_cap_ = 0;
   double growth_ = 0;  // largest radius growth since the last rebuild, m
   double time_ = 0;
   Energy energy_;

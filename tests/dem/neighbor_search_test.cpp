@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <tuple>
+#include <vector>
 
 #include "dem/random.hpp"
 #include "dem/scenes/validation.hpp"
@@ -109,6 +111,59 @@ TEST(NeighbourSearch, HistorySurvivesRebuilds) {
   const auto [b, rebuilds_b] = run(2e-4);
   EXPECT_GT(rebuilds_a, 2 * rebuilds_b);  // really different rebuild schedules
   EXPECT_EQ(a, b);
+}
+
+// A blade (one capsule) sweeping at 1 m/s above a box of slow disks, never touching them:
+// its speed widens its own pairs' skin, not the disks' (World::automatic_skin). The disks
+// keep about the candidate pairs they have without the blade (the rebuilds come at other
+// moments, so not exactly the same), where one skin for all would have taken the blade's,
+// and their motion is the same to the bit in every case.
+TEST(NeighbourSearch, AFastCapsuleWidensOnlyItsOwnPairsSkin) {
+  const auto run = [](bool blade, double skin) {
+    MaterialTable m;
+    MaterialDef g = scenes::table2_material();
+    m.add(g);
+    g.boundary = true;
+    m.add(g);
+    WorldDef def;
+    def.xmin = -0.005, def.xmax = 0.035, def.ymin = -0.005, def.ymax = 0.06;
+    def.dt = 5e-7;
+    def.skin = skin;
+    World w(def, m);
+    w.add_wall(0, 0, 0.03, 0, 1);
+    w.add_wall(0, 0, 0, 0.05, 1);
+    w.add_wall(0.03, 0, 0.03, 0.05, 1);
+    Random rng(5);
+    for (int k = 0; k < 300; ++k) {
+      BodyDef d;
+      const double r = rng.uniform(0.3e-3, 0.6e-3);
+      d.disks.push_back({0.001 + (k % 24) * 1.2e-3, 0.001 + (k / 24) * 1.3e-3, r, 0});
+      d.vx = rng.uniform(-0.02, 0.02);
+      w.add_body(d);
+    }
+    if (blade) {
+      BodyDef b;
+      b.capsules.push_back({0.002, 0.04, 0.008, 0.04, 0.5e-3, 1});
+      b.fix = kFixAll | kNoGravity;
+      b.vx = 1.0;
+      w.add_body(b);
+    }
+    EXPECT_TRUE(w.run(10000).ok()) << w.status().message;
+    auto pairs = w.neighbour_pairs();
+    std::sort(pairs.begin(), pairs.end());
+    return std::make_tuple(pairs, std::vector<double>(w.body_x().begin(), w.body_x().begin() + 303), w.counters().rebuilds);
+  };
+  const auto [with_pairs, with_x, with_rebuilds] = run(true, 0);
+  const auto [without_pairs, without_x, without_rebuilds] = run(false, 0);
+  // The widest automatic skin, 0.4 of the smallest radius, which one skin for all would take.
+  const auto [wide_pairs, wide_x, wide_rebuilds] = run(true, 0.4 * 0.3e-3);
+  EXPECT_GT(with_rebuilds, without_rebuilds);  // the blade's pairs did need rebuilds of their own
+  // The disks' candidates stay near what they are without the blade (7 and 6 when this was
+  // written), far from the wide skin's (30).
+  EXPECT_LT(2 * with_pairs.size(), wide_pairs.size());
+  EXPECT_LT(2 * without_pairs.size(), wide_pairs.size());
+  EXPECT_EQ(with_x, without_x);
+  EXPECT_EQ(with_x, wide_x);
 }
 
 }  // namespace
