@@ -229,7 +229,7 @@ void add_bench_command(CLI::App& app) {
   cmd->add_option("--format", opt->format, "table or json")->check(CLI::IsMember({"table", "json"}));
   cmd->add_option("--steps", opt->steps, "steps per measurement (default: --element-steps / elements)")->check(CLI::PositiveNumber);
   cmd->add_option("--skin", opt->skin,
-                  "Verlet skin, m (0 = automatic: from the fastest element's speed at each rebuild, 0.05-0.4 x the smallest "
+                  "Verlet skin, m (0 = automatic: from the fastest speeds at each rebuild, 0.05-0.4 x the smallest "
                   "radius); every skin gives the same motion, and a wider one trades rebuilds for candidate pairs")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();

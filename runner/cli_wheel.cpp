@@ -220,7 +220,7 @@ void add_wheel_command(CLI::App& app) {
                   "ratio and restitution unchanged, the step sqrt(this) longer; valid while the flow stays\n"
                   "quasi-static (the inertial number is printed)")
       ->capture_default_str();
-  cmd->add_option("--skin", c->in.skin, "Verlet skin of the contact search, m (0 = chosen at each neighbour rebuild from the fastest element's speed, 0.05-0.4 x the smallest radius)")
+  cmd->add_option("--skin", c->in.skin, "Verlet skin of the contact search, m (0 = chosen at each neighbour rebuild from the fastest speeds, the grain pairs' from the elements', the wheel's and walls' pairs from the elements' and the capsules', 0.05-0.4 x the smallest radius)")
       ->capture_default_str();
   cmd->add_option("--freeze-radius", c->in.test.freeze_radius,
                   "far-field freezing while driving, in outer wheel radii (0 = off, else 1.5-100): settled grains\n"

@@ -208,7 +208,7 @@ std::vector<ParamDef> make_defs() {
                                 [](W& w) -> double& { return w.density_scale; }),
                          1.0));
   d.push_back(neutral_at(number("run", "skin", "m", 0, false, 0.05, false,
-                                "Verlet skin of the contact search; 0 = chosen at each neighbour rebuild from the fastest element's speed (0.05-0.4 x the smallest radius)",
+                                "Verlet skin of the contact search; 0 = chosen at each neighbour rebuild from the fastest speeds, the grain pairs' from the elements', the capsule pairs' from the elements' and the capsules' (0.05-0.4 x the smallest radius)",
                                 [](W& w) -> double& { return w.skin; }),
                          0.0));
   d.push_back(neutral_at(number("run", "freeze_radius", "outer wheel radii", 0, false, 100, false,

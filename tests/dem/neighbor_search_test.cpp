@@ -78,32 +78,38 @@ TEST(NeighbourSearch, StillExactAfterMotionAndRebuilds) {
   EXPECT_EQ(grid, w.brute_force_pairs());
 }
 
+// 300 disks in rows in a walled bin, moving sideways at up to `speed`; skin 0 = automatic.
+World bin_of_disks(double skin, double speed) {
+  MaterialTable m;
+  MaterialDef g = scenes::table2_material();
+  m.add(g);
+  g.boundary = true;
+  m.add(g);
+  WorldDef def;
+  def.xmin = -0.005, def.xmax = 0.035, def.ymin = -0.005, def.ymax = 0.06;
+  def.skin = skin;
+  def.dt = 5e-7;
+  World w(def, m);
+  w.add_wall(0, 0, 0.03, 0, 1);
+  w.add_wall(0, 0, 0, 0.05, 1);
+  w.add_wall(0.03, 0, 0.03, 0.05, 1);
+  Random rng(5);
+  for (int k = 0; k < 300; ++k) {
+    BodyDef d;
+    const double r = rng.uniform(0.3e-3, 0.6e-3);
+    d.disks.push_back({0.001 + (k % 24) * 1.2e-3, 0.001 + (k / 24) * 1.3e-3, r, 0});
+    d.vx = rng.uniform(-speed, speed);
+    w.add_body(d);
+  }
+  return w;
+}
+
 // Only touching pairs carry force and the gather keeps their order, so a run with a
 // different skin (different candidate lists, different rebuild moments) must give the same
 // bodies bit for bit -- unless history is lost or garbled at a rebuild.
 TEST(NeighbourSearch, HistorySurvivesRebuilds) {
   const auto run = [](double skin) {
-    MaterialTable m;
-    MaterialDef g = scenes::table2_material();
-    m.add(g);
-    g.boundary = true;
-    m.add(g);
-    WorldDef def;
-    def.xmin = -0.005, def.xmax = 0.035, def.ymin = -0.005, def.ymax = 0.06;
-    def.skin = skin;
-    def.dt = 5e-7;
-    World w(def, m);
-    w.add_wall(0, 0, 0.03, 0, 1);
-    w.add_wall(0, 0, 0, 0.05, 1);
-    w.add_wall(0.03, 0, 0.03, 0.05, 1);
-    Random rng(5);
-    for (int k = 0; k < 300; ++k) {
-      BodyDef d;
-      const double r = rng.uniform(0.3e-3, 0.6e-3);
-      d.disks.push_back({0.001 + (k % 24) * 1.2e-3, 0.001 + (k / 24) * 1.3e-3, r, 0});
-      d.vx = rng.uniform(-0.05, 0.05);
-      w.add_body(d);
-    }
+    World w = bin_of_disks(skin, 0.05);
     EXPECT_TRUE(w.run(20000).ok());
     return std::make_pair(std::vector<double>(w.body_x().begin(), w.body_x().end()), w.counters().rebuilds);
   };
@@ -120,27 +126,7 @@ TEST(NeighbourSearch, HistorySurvivesRebuilds) {
 // and their motion is the same to the bit in every case.
 TEST(NeighbourSearch, AFastCapsuleWidensOnlyItsOwnPairsSkin) {
   const auto run = [](bool blade, double skin) {
-    MaterialTable m;
-    MaterialDef g = scenes::table2_material();
-    m.add(g);
-    g.boundary = true;
-    m.add(g);
-    WorldDef def;
-    def.xmin = -0.005, def.xmax = 0.035, def.ymin = -0.005, def.ymax = 0.06;
-    def.dt = 5e-7;
-    def.skin = skin;
-    World w(def, m);
-    w.add_wall(0, 0, 0.03, 0, 1);
-    w.add_wall(0, 0, 0, 0.05, 1);
-    w.add_wall(0.03, 0, 0.03, 0.05, 1);
-    Random rng(5);
-    for (int k = 0; k < 300; ++k) {
-      BodyDef d;
-      const double r = rng.uniform(0.3e-3, 0.6e-3);
-      d.disks.push_back({0.001 + (k % 24) * 1.2e-3, 0.001 + (k / 24) * 1.3e-3, r, 0});
-      d.vx = rng.uniform(-0.02, 0.02);
-      w.add_body(d);
-    }
+    World w = bin_of_disks(skin, 0.02);
     if (blade) {
       BodyDef b;
       b.capsules.push_back({0.002, 0.04, 0.008, 0.04, 0.5e-3, 1});
