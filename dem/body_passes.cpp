@@ -9,7 +9,6 @@
 #include <cmath>
 
 #include "dem/lane_sums.hpp"
-#include "dem/rotation.hpp"
 #include "dem/transpose8.hpp"
 #include "dem/world.hpp"
 
@@ -225,23 +224,12 @@ inline PlaceCheck place_centred_scalar(const BodyArrays& B, DiskRecord* __restri
   return c;
 }
 
-// The rotations of bodies [b0, b0 + n) into c and s (n <= kBlock). An angle beyond the plain
-// reduction's range (rarely, if ever) is reduced exactly first, the same on every lane.
-[[gnu::always_inline]] inline void rotations(const double* __restrict a, std::size_t n, double* __restrict c,
-                                             double* __restrict s) {
-#pragma omp simd
-  for (std::size_t k = 0; k < n; ++k) {
-    const SinCos r = sin_cos(a[k]);
-    s[k] = r.s, c[k] = r.c;
-  }
-  unsigned big = 0;
-  for (std::size_t k = 0; k < n; ++k) big |= std::fabs(a[k]) > kMaxReducedAngle;
-  if (big)
-    for (std::size_t k = 0; k < n; ++k)
-      if (std::fabs(a[k]) > kMaxReducedAngle) {
-        const SinCos r = sin_cos_any(a[k]);
-        s[k] = r.s, c[k] = r.c;
-      }
+// The rotations of bodies [b0, b0 + n) into c and s (n <= kBlock), from the C library's sine
+// and cosine, as the step has always taken them. (A sine and cosine of plain arithmetic would
+// vectorise, but it moves last bits, and with them every clump bed's results: tried and
+// dropped, see README "Clumps, the neighbour scan and two skins".)
+inline void rotations(const double* __restrict a, std::size_t n, double* __restrict c, double* __restrict s) {
+  for (std::size_t k = 0; k < n; ++k) c[k] = std::cos(a[k]), s[k] = std::sin(a[k]);
 }
 
 // Elements [e, e1) of bodies from bb on, whose rotations are c[b - bb], s[b - bb].
@@ -251,7 +239,7 @@ inline void place_rotated_scalar(const BodyArrays& B, DiskRecord* __restrict dis
   for (; e < e1; ++e) {
     const std::uint32_t b = L.body[e];
     const double cb = c[b - bb], sb = s[b - bb], lx = L.lx[e], ly = L.ly[e];
-    const double x = B.x[b] + (cb * lx - sb * ly), y = B.y[b] + (sb * lx + cb * ly);
+    const double x = B.x[b] + cb * lx - sb * ly, y = B.y[b] + sb * lx + cb * ly;
     DiskRecord& d = disk[e];
     d.x = x, d.y = y, d.bx = B.x[b], d.by = B.y[b], d.vx = B.vx[b], d.vy = B.vy[b], d.w = B.w[b];
     const double dx = x - L.xref[e], dy = y - L.yref[e];
@@ -307,9 +295,14 @@ template <class Elements>
   PlaceCheck c{*std::max_element(lane, lane + 8), in != 0xFF};
   return place_centred_scalar(B, disk, b, b1, e, xref, yref, box, c);
 }
-// Values f[0, 8) (those of mask kb) in the order of lane: lane q takes f[lane[q]].
-[[gnu::target("arch=x86-64-v4"), gnu::always_inline]] inline __m512d in_lanes(__m512i lane, __mmask8 kb, const double* f) {
-  return _mm512_maskz_permutexvar_pd(0xFF, lane, _mm512_maskz_loadu_pd(kb, f));  // maskz: see place_v4
+// A body field in the lanes of eight elements (mask k): with `row`, f_row[0, 8) (those of mask
+// kb) permuted, lane q taking f_row[lane[q]]; otherwise gathered, lane q taking f[idx[q]].
+// (The masked forms: GCC 12's plain ones pass an undefined register through; see place_v4.)
+[[gnu::target("arch=x86-64-v4"), gnu::always_inline]] inline __m512d body_field(bool row, __m512i lane, __mmask8 kb,
+                                                                               const double* f_row, __mmask8 k,
+                                                                               __m256i idx, const double* f) {
+  if (row) return _mm512_maskz_permutexvar_pd(0xFF, lane, _mm512_maskz_loadu_pd(kb, f_row));
+  return _mm512_mask_i32gather_pd(_mm512_setzero_pd(), k, idx, f, 8);
 }
 struct RotatedV4 {
   const BodyArrays& B;
@@ -336,20 +329,32 @@ struct RotatedV4 {
     for (; e < e1; e += 8) {
       const std::size_t n = std::min<std::size_t>(8, e1 - e);
       const __mmask8 k = static_cast<__mmask8>((1u << n) - 1);
-      // Eight elements belong to at most eight bodies in a row, from the first one's: their
-      // fields are one load each, put in the elements' lanes by a permutation.
+      // Eight elements whose bodies are at most eight in a row (every body between holds an
+      // element, as in a bed): each body field is one load, put in the elements' lanes by a
+      // permutation. Otherwise (bodies of capsules only between them) the fields are gathered.
+      const __m256i bi = _mm256_maskz_loadu_epi32(k, body + e);
       const std::size_t lo = body[e];
+      const bool row = body[e + n - 1] - lo < 8;
       const __mmask8 kb = static_cast<__mmask8>((1u << std::min<std::size_t>(8, bb + nb - lo)) - 1);
-      const __m512i lane = _mm512_maskz_cvtepu32_epi64(
-          0xFF,
-          _mm256_sub_epi32(_mm256_maskz_loadu_epi32(k, body + e), _mm256_set1_epi32(static_cast<int>(lo))));
-      const __m512d bx = in_lanes(lane, kb, px + lo), by = in_lanes(lane, kb, py + lo);
-      const __m512d cb = in_lanes(lane, kb, c + (lo - bb)), sb = in_lanes(lane, kb, s + (lo - bb));
+      const __m512i lane =
+          _mm512_maskz_cvtepu32_epi64(0xFF, _mm256_sub_epi32(bi, _mm256_set1_epi32(static_cast<int>(lo))));
+      const __m256i local = _mm256_sub_epi32(bi, _mm256_set1_epi32(static_cast<int>(bb)));
+      const __m512d bx = body_field(row, lane, kb, px + lo, k, bi, px);
+      const __m512d by = body_field(row, lane, kb, py + lo, k, bi, py);
+      const __m512d cb = body_field(row, lane, kb, c + (lo - bb), k, local, c);
+      const __m512d sb = body_field(row, lane, kb, s + (lo - bb), k, local, s);
       const __m512d lx = _mm512_maskz_loadu_pd(k, L.lx + e), ly = _mm512_maskz_loadu_pd(k, L.ly + e);
-      const __m512d x = _mm512_add_pd(bx, _mm512_sub_pd(_mm512_mul_pd(cb, lx), _mm512_mul_pd(sb, ly)));
-      const __m512d y = _mm512_add_pd(by, _mm512_add_pd(_mm512_mul_pd(sb, lx), _mm512_mul_pd(cb, ly)));
-      const __m512d cols[8] = {x,  y, zero, bx, by, in_lanes(lane, kb, pvx + lo), in_lanes(lane, kb, pvy + lo),
-                               in_lanes(lane, kb, pw + lo)};
+      // (X + c lx) - s ly and (Y + s lx) + c ly, the scalar loop's order.
+      const __m512d x = _mm512_sub_pd(_mm512_add_pd(bx, _mm512_mul_pd(cb, lx)), _mm512_mul_pd(sb, ly));
+      const __m512d y = _mm512_add_pd(_mm512_add_pd(by, _mm512_mul_pd(sb, lx)), _mm512_mul_pd(cb, ly));
+      const __m512d cols[8] = {x,
+                               y,
+                               zero,
+                               bx,
+                               by,
+                               body_field(row, lane, kb, pvx + lo, k, bi, pvx),
+                               body_field(row, lane, kb, pvy + lo, k, bi, pvy),
+                               body_field(row, lane, kb, pw + lo, k, bi, pw)};
       __m512d rows[8];
       transpose8(cols, rows);
       for (std::size_t q = 0; q < n; ++q) _mm512_mask_store_pd(&disk[e + q].x, 0xFB, rows[q]);

@@ -76,9 +76,9 @@ struct ElementLayout {
   const double* __restrict yref;
 };
 
-// Bodies [b0, b1) of any shape: each element's record takes its place x = X + R(a) l
-// (rotation.hpp: the same bits in every lane) and its body's position and velocity. A body's
-// single disk at its centre lands exactly on it, as place_centred puts it.
+// Bodies [b0, b1) of any shape: each element's record takes its place x = X + R(a) l, with the
+// C library's sine and cosine of the body's angle, and its body's position and velocity. A
+// body's single disk at its centre lands exactly on it, as place_centred puts it.
 PlaceCheck place_rotated(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, const ElementLayout& L,
                          const Domain& box);
 

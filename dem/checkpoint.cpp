@@ -16,8 +16,7 @@ namespace {
 constexpr char kMagic[8] = {'R', 'G', 'L', 'T', 'H', 'C', 'K', 'P'};
 // 2: bonds. 3: no gather lists (bodies add their contacts as they come), and the contacts'
 // forces only where they were kept (World::keep_contact_forces). 4: the disk-capsule pairs'
-// own skin. Formats 2 and 3 were written by physics version 2 (format 3 also, briefly, by
-// physics 3), which this engine no longer resumes.
+// own skin. Formats 2 and 3 are still read.
 constexpr std::uint32_t kFormat = 4;
 
 void put_material(ByteWriter& w, const MaterialDef& m) {
@@ -130,7 +129,8 @@ std::vector<std::uint8_t> World::save() const {
   w.pod<std::uint64_t>(n_dd_);
   for (bool b : {prepared_, balance_started_, forces_valid_, need_rebuild_, rolling_on_, contact_forces_kept_})
     w.pod<std::uint8_t>(b);
-  for (double v : {dt_, dt_crit_, skin_, skin_cap_, growth_, time_, energy_offset_, energy_floor_, energy_min_, bond_elastic_}) w.pod(v);
+  for (double v : {dt_, dt_crit_, skin_, skin_cap_, growth_, time_, energy_offset_, energy_floor_, energy_min_, bond_elastic_})
+    w.pod(v);
   w.pod<std::int32_t>(substeps_);
   w.pod(energy_);
   w.pod(counters_);
@@ -145,15 +145,13 @@ World World::load(std::span<const std::uint8_t> bytes) {
   if (std::memcmp(bytes.data(), kMagic, 8) != 0) ByteReader::fail("not a regolith world checkpoint (bad magic)");
   r.at = 8;
   // Not damage, an older (or newer) writer: said as such.
-  // The physics first: a checkpoint of an earlier format is also of an earlier physics, and the
-  // physics is what says why it cannot resume here.
   const auto format = r.pod<std::uint32_t>();
+  if (format < 2 || format > kFormat)
+    throw std::runtime_error("checkpoint of format " + std::to_string(format) + ", this build reads formats 2 to " +
+                             std::to_string(kFormat));
   if (const auto v = r.pod<int>(); v != kPhysicsVersion)
     throw std::runtime_error("checkpoint written by physics version " + std::to_string(v) + ", this engine is " +
-                             std::to_string(kPhysicsVersion) + ": its run would not continue to the same bits; start it again");
-  if (format != kFormat)
-    throw std::runtime_error("checkpoint of format " + std::to_string(format) + ", this build reads format " +
-                             std::to_string(kFormat));
+                             std::to_string(kPhysicsVersion));
   World w;
   w.def_ = get_def(r);
   const auto nm = r.pod<std::uint64_t>();
@@ -174,6 +172,10 @@ World World::load(std::span<const std::uint8_t> bytes) {
   for (std::size_t e = 0; e < ex.size(); ++e) w.disk_[e].x = ex[e], w.disk_[e].y = ey[e], w.disk_[e].r = er[e];
   REGOLITH_WORLD_STATE(X)
   r.vec(w.ct_out_);
+  if (format == 2) {  // the bodies' gather lists: derived now
+    std::vector<std::uint32_t> begin, refs;
+    r.vec(begin), r.vec(refs);
+  }
   REGOLITH_WORLD_STATE_BONDS(X)
 #undef X
   const auto ns = r.pod<std::uint64_t>();
@@ -188,9 +190,12 @@ World World::load(std::span<const std::uint8_t> bytes) {
   }
   w.n_dd_ = r.pod<std::uint64_t>();
   for (bool* b : {&w.prepared_, &w.balance_started_, &w.forces_valid_, &w.need_rebuild_, &w.rolling_on_}) *b = r.flag();
-  w.contact_forces_kept_ = r.flag();
-  for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_, &w.skin_cap_, &w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_min_,
-                    &w.bond_elastic_})
+  w.contact_forces_kept_ = format == 2 ? w.forces_valid_ : r.flag();
+  if (format == 2 && !w.contact_forces_kept_) w.ct_out_.clear();
+  for (double* v : {&w.dt_, &w.dt_crit_, &w.skin_}) *v = r.pod<double>();
+  // Before format 4 every pair had the one skin.
+  w.skin_cap_ = format >= 4 ? r.pod<double>() : w.skin_;
+  for (double* v : {&w.growth_, &w.time_, &w.energy_offset_, &w.energy_floor_, &w.energy_min_, &w.bond_elastic_})
     *v = r.pod<double>();
   w.substeps_ = r.pod<std::int32_t>();
   w.energy_ = r.pod<Energy>();

@@ -8,7 +8,6 @@
 #include <stdexcept>
 
 #include "dem/geometry.hpp"
-#include "dem/rotation.hpp"
 
 namespace dem {
 namespace {
@@ -875,7 +874,7 @@ World::Moved World::update_positions(bool& in_domain, int& bad_element, bool bod
   // Capsules are few: update them in order.
   for (std::size_t k = 0; k < cp_r_.size(); ++k) {
     const std::size_t b = cp_body_[k];
-    const auto [s, c] = sin_cos_any(ba_[b]);  // as the bodies' elements are placed
+    const double c = std::cos(ba_[b]), s = std::sin(ba_[b]);
     cp_ax_[k] = bx_[b] + c * cp_lax_[k] - s * cp_lay_[k];
     cp_ay_[k] = by_[b] + s * cp_lax_[k] + c * cp_lay_[k];
     cp_bx_[k] = bx_[b] + c * cp_lbx_[k] - s * cp_lby_[k];

@@ -19,7 +19,7 @@
 namespace dem {
 
 // Raised by physics changes that alter results for the same inputs; part of job identity.
-inline constexpr int kPhysicsVersion = 3;
+inline constexpr int kPhysicsVersion = 2;
 
 enum class StopReason : std::uint8_t { none, non_finite, left_domain, overlap, energy_growth };
 const char* to_string(StopReason r);

@@ -1,4 +1,4 @@
-// The bodies' rotations (rotation.hpp) and the placement of their elements (place_rotated).
+// The placement of bodies' elements (place_rotated): the same on every instruction set.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,46 +7,14 @@
 
 #include "dem/body_passes.hpp"
 #include "dem/random.hpp"
-#include "dem/rotation.hpp"
 #include "dem/world.hpp"
 
 namespace dem {
 namespace {
 
-// Within about one unit in the last place of the C library's sine and cosine (whose own
-// error is below one): 2^-52 absolute on values of magnitude up to 1. The reduction of a
-// large angle is exact to the last bits of pi/2 carried, so the bound holds across the range.
-TEST(Rotation, SineAndCosineAgreeWithTheLibraryToAUnitInTheLastPlace) {
-  Random rng(11);
-  const double ulp1 = std::ldexp(1.0, -52);
-  double worst = 0;
-  const auto check = [&](double a) {
-    const SinCos r = sin_cos(a);
-    worst = std::max({worst, std::fabs(r.s - std::sin(a)), std::fabs(r.c - std::cos(a))});
-  };
-  for (int k = 0; k < 200000; ++k) check(-10 + 20 * rng.uniform());
-  for (int k = 0; k < 200000; ++k) check((rng.uniform() - 0.5) * 2 * kMaxReducedAngle);
-  // Near the quarter turns, where the reduced angle is smallest and a wrong quadrant shows.
-  for (int k = -2000; k <= 2000; ++k) {
-    const double a = k * (M_PI / 4);
-    check(a), check(std::nextafter(a, 1e300)), check(std::nextafter(a, -1e300));
-  }
-  EXPECT_LE(worst, ulp1);
-  // Exact where the answer is exact.
-  EXPECT_EQ(sin_cos(0.0).s, 0.0);
-  EXPECT_EQ(sin_cos(0.0).c, 1.0);
-  EXPECT_EQ(sin_cos(1e-200).s, 1e-200);  // sin a = a to the last bit below about 1e-8
-  EXPECT_EQ(sin_cos(1e-200).c, 1.0);
-  EXPECT_TRUE(std::isnan(sin_cos(NAN).s) && std::isnan(sin_cos(NAN).c));
-  // Beyond the plain reduction's range the angle is first taken modulo 2 pi.
-  const double big = 3.5 * kMaxReducedAngle;
-  EXPECT_NEAR(sin_cos_any(big).s, std::sin(big), 1e-7);  // the double nearest 2 pi is 2.4e-16 short
-  EXPECT_NEAR(sin_cos_any(big).c, std::cos(big), 1e-7);
-}
-
-// Bodies of one to five elements at random angles, some far beyond a turn and a few beyond
-// the plain reduction's range, placed by every instruction set: the records are the same
-// bits, each element sits at X + R(a) l to rounding, and a single disk at its body's centre
+// Bodies of one to five elements (and a few of none) at random angles, some far beyond a turn,
+// placed by every instruction set: the records are the same bits, each element sits at
+// X + R(a) l as the scalar step has always computed it, and a single disk at its body's centre
 // lands exactly on it.
 TEST(Rotation, PlacingElementsGivesTheSameBitsOnEveryInstructionSet) {
   Random rng(5);
@@ -57,8 +25,10 @@ TEST(Rotation, PlacingElementsGivesTheSameBitsOnEveryInstructionSet) {
   std::vector<double> lx, ly;
   for (std::size_t b = 0; b < nb; ++b) {
     x[b] = rng.uniform() - 0.5, y[b] = rng.uniform(), vx[b] = rng.uniform(), vy[b] = rng.uniform(), w[b] = rng.uniform();
-    a[b] = b % 50 == 7 ? 2.5 * kMaxReducedAngle : (rng.uniform() - 0.5) * (b % 3 == 0 ? 1e4 : 7.0);
-    const int n = 1 + static_cast<int>(b % 5);
+    a[b] = (rng.uniform() - 0.5) * (b % 3 == 0 ? 1e4 : 7.0);
+    // Now and then one or two bodies of capsules only, with no element: the elements around
+    // them do not belong to bodies in a row.
+    const int n = b % 97 == 11 || b % 97 == 12 ? 0 : 1 + static_cast<int>(b % 5);
     for (int k = 0; k < n; ++k) {
       const bool centred = n == 1 && b % 2 == 0;
       lx.push_back(centred ? 0.0 : (rng.uniform() - 0.5) * 2e-3);
@@ -92,9 +62,8 @@ TEST(Rotation, PlacingElementsGivesTheSameBitsOnEveryInstructionSet) {
       for (std::size_t e = first[3]; e < first[nb - 2]; ++e) {
         const std::size_t b = body[e];
         const double s = std::sin(a[b]), co = std::cos(a[b]);
-        const double tol = 1e-15 + 3e-16 * std::fabs(x[b]);
-        EXPECT_NEAR(disk[e].x, x[b] + co * lx[e] - s * ly[e], std::fabs(a[b]) > kMaxReducedAngle ? 1e-9 : tol) << e;
-        EXPECT_NEAR(disk[e].y, y[b] + s * lx[e] + co * ly[e], std::fabs(a[b]) > kMaxReducedAngle ? 1e-9 : tol) << e;
+        EXPECT_EQ(disk[e].x, x[b] + co * lx[e] - s * ly[e]) << e;
+        EXPECT_EQ(disk[e].y, y[b] + s * lx[e] + co * ly[e]) << e;
         if (lx[e] == 0.0 && ly[e] == 0.0) {
           EXPECT_TRUE(disk[e].x == x[b] && disk[e].y == y[b]) << e;
         }

@@ -221,21 +221,67 @@ TEST(World, ResumeFromCheckpointGivesTheSameBits) {
 }
 
 // 60 disks and a clump dropped into a box, 40,000 steps in: contacts with history.
-// A checkpoint of an earlier physics version (this one, of format 2, by physics 2: before the
-// bodies turned through rotation.hpp) is refused with both versions named, rather than resumed
-// to other bits than its run would have had.
-TEST(World, CheckpointOfAnEarlierPhysicsIsRefused) {
+World small_heap() {
+  WorldDef def;
+  def.xmin = def.ymin = -0.05;
+  def.xmax = def.ymax = 0.05;
+  World w(def, grain_and_wall());  // Table 2 grains and walls, as the file's writer had them
+  w.add_wall(-0.02, 0, 0.02, 0, 1);
+  w.add_wall(-5.6e-3, 0, -5.6e-3, 0.02, 1);
+  w.add_wall(5.6e-3, 0, 5.6e-3, 0.02, 1);
+  for (int k = 0; k < 60; ++k) {
+    BodyDef d;
+    const double r = (0.4 + 0.05 * (k % 3)) * 1e-3;
+    d.disks.push_back({(k % 10 - 4.5) * 1.1e-3, (k / 10) * 1.1e-3 + 0.6e-3, r, 0});
+    d.vx = 1e-3 * ((k * 7) % 5 - 2);
+    w.add_body(d);
+  }
+  BodyDef clump;
+  clump.disks.push_back({-0.3e-3, 7.4e-3, 0.45e-3, 0});
+  clump.disks.push_back({0.3e-3, 7.42e-3, 0.45e-3, 0});
+  w.add_body(clump);
+  if (!w.run(40000).ok()) throw std::runtime_error(w.status().message);
+  return w;
+}
+
+// Two worlds in the same state of motion: every body's position, velocity and force to the
+// bit. Their energies agree to rounding: the file below was written before the energies were
+// summed in lanes (lane_sums.hpp), which moved their last bits and nothing else.
+void expect_same_motion(const World& a, const World& b) {
+  const auto same = [](std::span<const double> x, std::span<const double> y) {
+    return x.size() == y.size() && std::equal(x.begin(), x.end(), y.begin());
+  };
+  EXPECT_TRUE(same(a.body_x(), b.body_x()) && same(a.body_y(), b.body_y()) && same(a.body_angle(), b.body_angle()));
+  EXPECT_TRUE(same(a.body_vx(), b.body_vx()) && same(a.body_vy(), b.body_vy()) && same(a.body_omega(), b.body_omega()));
+  EXPECT_TRUE(same(a.body_fx(), b.body_fx()) && same(a.body_fy(), b.body_fy()) && same(a.body_torque(), b.body_torque()));
+  const Energy& ea = a.energy();
+  const Energy& eb = b.energy();
+  const double scale = std::fabs(eb.mechanical()) + eb.dissipated_damping + eb.dissipated_friction;
+  for (const auto& [x, y] : {std::pair{ea.kinetic_translational, eb.kinetic_translational},
+                             {ea.kinetic_rotational, eb.kinetic_rotational}, {ea.potential, eb.potential},
+                             {ea.elastic, eb.elastic}, {ea.dissipated_damping, eb.dissipated_damping},
+                             {ea.dissipated_friction, eb.dissipated_friction}, {ea.work_input, eb.work_input}})
+    EXPECT_NEAR(x, y, 1e-12 * scale);
+}
+
+// A checkpoint of format 2 (written before the gather lists went, with every contact's
+// force) still resumes: to the same motion as the same world stepped here, and with its
+// contacts' forces readable at once.
+TEST(World, CheckpointOfFormat2Resumes) {
   std::ifstream in(std::string(REGOLITH_TEST_DATA) + "/small_heap_format2.bin", std::ios::binary);
   ASSERT_TRUE(in) << "tests/dem/data/small_heap_format2.bin";
   const std::vector<std::uint8_t> old((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  try {
-    World::load(old);
-    FAIL() << "a checkpoint of physics version 2 was loaded";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("physics version 2, this engine is " + std::to_string(kPhysicsVersion)),
-              std::string::npos)
-        << e.what();
-  }
+  World resumed = World::load(old);
+  World here = small_heap();
+  ASSERT_TRUE(resumed.contact_forces_kept());
+  expect_same_motion(resumed, here);
+  const auto contacts = resumed.touching_contacts();
+  ASSERT_GT(contacts.size(), 0u);
+  EXPECT_EQ(contacts.size(), here.touching_contacts().size());
+  EXPECT_EQ(contacts.front().fx, here.touching_contacts().front().fx);
+  ASSERT_TRUE(resumed.run(400).ok());
+  ASSERT_TRUE(here.run(400).ok());
+  expect_same_motion(resumed, here);
 }
 
 TEST(World, CorruptCheckpointIsRefused) {
