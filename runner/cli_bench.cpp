@@ -106,7 +106,11 @@ void run_bench(const BenchOptions& opt) {
           throw std::invalid_argument("--bed " + opt.bed +
                                       " is a settled bed of the bed cache, which carries its own materials, gravity and step: "
                                       "--kn, --kt-ratio, --damping-ratio, --mu, --density, --dt and --gravity apply to a CSV bed");
-        return dem::World::load(dem::scenes::Bed::load(read_file(opt.bed)).world);
+        try {
+          return dem::World::load(dem::scenes::Bed::load(read_file(opt.bed)).world);
+        } catch (const std::runtime_error& e) {
+          throw std::runtime_error("--bed " + opt.bed + ": " + e.what());
+        }
       }
       if (!opt.bed.empty()) {
         dem::scenes::GivenBedSpec spec;

@@ -91,6 +91,11 @@ TEST(Cli, BedImportSettlesAGivenBedAndTheWheelChecksItsLength) {
   b = run("bench --bed " + saved + " --kn 1e8 --steps 10", true);
   EXPECT_NE(b.code, 0);
   EXPECT_NE(b.out.find("carries its own materials, gravity and step"), std::string::npos) << b.out;
+  const std::string not_a_bed = testing::TempDir() + "/cli_not_a_bed.bed";
+  std::filesystem::copy_file(csv, not_a_bed, std::filesystem::copy_options::overwrite_existing);
+  b = run("bench --bed " + not_a_bed + " --steps 10", true);
+  EXPECT_NE(b.code, 0);
+  EXPECT_NE(b.out.find("--bed " + not_a_bed + ": not a regolith bed"), std::string::npos) << b.out;
   const auto key = [](const std::string& out) { return out.substr(out.find("\"key\":\"") + 7, 16); };
   const Result same = run("bed --bed-csv " + csv + " --threads 2 --format json");
   ASSERT_EQ(same.code, 0) << same.out;
