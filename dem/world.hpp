@@ -28,9 +28,8 @@ const char* to_string(StopReason r);
 // placement, body_passes.hpp): scalar, or vectorised for AVX2 or AVX-512. Every one gives the
 // same bits (the vector passes are written so that their width cannot change a result, and
 // take their order-dependent sums in the same fixed order as the scalar ones: lane_sums.hpp);
-// automatic takes AVX-512 where the CPU
-// has it and the scalar passes elsewhere (faster than AVX2's vectors, measured on an AMD
-// EPYC). For tests and benchmarks; process-wide.
+// automatic takes AVX-512 where the CPU has it and the scalar passes elsewhere (faster than
+// AVX2's vectors, measured on an AMD EPYC). For tests and benchmarks; process-wide.
 enum class KernelIsa : std::uint8_t { automatic, scalar, avx2, avx512 };
 void set_kernel_isa(KernelIsa isa);
 KernelIsa kernel_isa();  // the one in use

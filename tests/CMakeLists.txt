@@ -19,7 +19,7 @@ regolith_test(dem_tests
   dem/contact_law_test.cpp
   dem/neighbor_search_test.cpp
   dem/world_test.cpp
-  dem/rotation_test.cpp
+  dem/placement_test.cpp
   dem/bond_test.cpp
   dem/biaxial_test.cpp
   dem/validation_test.cpp

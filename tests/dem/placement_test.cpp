@@ -16,7 +16,7 @@ namespace {
 // placed by every instruction set: the records are the same bits, each element sits at
 // X + R(a) l as the scalar step has always computed it, and a single disk at its body's centre
 // lands exactly on it.
-TEST(Rotation, PlacingElementsGivesTheSameBitsOnEveryInstructionSet) {
+TEST(Placement, ElementsGetTheSameBitsOnEveryInstructionSet) {
   Random rng(5);
   const std::size_t nb = 20000;  // 78 blocks of 256 bodies, each with its last group of elements
   std::vector<double> x(nb), y(nb), a(nb), vx(nb), vy(nb), w(nb), zero(nb, 0.0), one(nb, 1.0);
