@@ -301,16 +301,18 @@ inline void close_lanes(const DdSums& s, Partial& a) {
 }
 
 // Contacts [c0, c0 + n), whose ContactOut fields are in run_out (field-major, kBlock
-// apart), into their bodies (and into the kept records).
-[[gnu::always_inline]] inline void dd_scatter(const DdArgs& g, std::size_t c0, std::size_t n, const double* run_out,
-                                              Scatter& sc) {
+// apart), into their bodies (and into the kept records). Side b's body is body_b[cb[c]]: the
+// elements' bodies for disk-disk contacts, the capsules' for disk-capsule ones.
+[[gnu::always_inline]] inline void dd_scatter(const DdArgs& g, const std::uint32_t* body_b, std::size_t c0, std::size_t n,
+                                              const double* run_out, Scatter& sc) {
   const std::uint32_t* __restrict ca = g.ca + c0;
   const std::uint32_t* __restrict cb = g.cb + c0;
   const std::uint32_t* __restrict ebody = g.ebody;
+  const std::uint32_t* __restrict bbody = body_b;
   Scatter local = sc;  // in registers: through the reference, every store would reload its pointers
   for (std::size_t q = 0; q < n; ++q) {
     const double* o = run_out + q;
-    local.put(c0 + q, ebody[ca[q]], ebody[cb[q]], o[0], o[kBlock], o[2 * kBlock], o[3 * kBlock]);
+    local.put(c0 + q, ebody[ca[q]], bbody[cb[q]], o[0], o[kBlock], o[2 * kBlock], o[3 * kBlock]);
   }
   sc.next = local.next;
   if (g.out)
@@ -327,7 +329,7 @@ inline void close_lanes(const DdSums& s, Partial& a) {
     const std::size_t n = std::min(kBlock, c1 - b);
     dd_forces(g, b, n, et, run_out);
     dd_sum(et, n, s);
-    dd_scatter(g, b, n, run_out, sc);
+    dd_scatter(g, g.ebody, b, n, run_out, sc);
   }
 }
 
@@ -430,12 +432,166 @@ template <bool kUniform>
       dd_lanes<false>(g, et, run_out, lanes);
     std::memcpy(g.cspring + b, lanes.spring, n * sizeof(double));
     dd_sum(et, n, s);
-    dd_scatter(g, b, n, run_out, sc);
+    dd_scatter(g, g.ebody, b, n, run_out, sc);
   }
 }
 [[gnu::target("arch=x86-64-v3")]] void dd_chunk_v3(const DdArgs& g, std::size_t c0, std::size_t c1, DdSums& s,
                                                    Scatter& sc) {
   dd_chunk_body(g, c0, c1, s, sc);
+}
+
+// The disk-capsule pass without rolling resistance, vectorised as the disk-disk pass is:
+// respond() and closest_on_segment() spelt out without branches, lane by lane, so each
+// contact's force, torques and spring are the scalar pass's bits. Its energy terms are then
+// summed one contact after another into the chunk's sums, as the scalar pass sums them
+// (adding a 0 where it adds nothing, and a -0.0 ratio for an open contact, changes no sum).
+// The capsules (a wheel's rim and lugs, walls) are few, so their fields are gathered.
+struct DcArgs {
+  const double *ax, *ay, *bx, *by, *r;  // capsule core segments and radii
+  const std::uint32_t* body;            // capsule's body
+  const double *body_x, *body_y, *body_vx, *body_vy, *body_w;
+};
+
+// Contact q between side a's disk (x, y, r) on body (bx, by) moving at (vx, vy, w) and the
+// capsule from (ax, ay) to (ex, ey) of radius rk on body (bxj, byj) moving at (vxj, vyj, wj).
+[[gnu::always_inline]] inline void dc_law(std::size_t q, double xi, double yi, double ri, double bxi, double byi,
+                                          double vxi, double vyi, double wi, double ax, double ay, double ex,
+                                          double ey, double rk, double bxj, double byj, double vxj, double vyj,
+                                          double wj, double kn, double ks, double mu, double cn, double cs,
+                                          double hiks, double dt_hist, double step_dt, bool age, const DdOut& o) {
+  // The point of the core segment closest to the disk centre (closest_on_segment()).
+  const double ux = ex - ax, uy = ey - ay;
+  const double len2 = ux * ux + uy * uy;
+  const double along = ((xi - ax) * ux + (yi - ay) * uy) / len2;  // every lane divides; a point segment picks 0
+  const double t = len2 > 0 ? (along < 0.0 ? 0.0 : (1.0 < along ? 1.0 : along)) : 0.0;
+  const double dx = (ax + t * ux) - xi, dy = (ay + t * uy) - yi;
+  const double d2 = dx * dx + dy * dy, rs = ri + rk;
+  const bool touching = d2 < rs * rs;
+  const double d = std::sqrt(d2);
+  const double inv_any = 1.0 / d;
+  const bool apart = d > 0;
+  const double inv = apart ? inv_any : 0.0;
+  const double nx = apart ? dx * inv : 0.0, ny = apart ? dy * inv : -1.0;
+  const double u = rs - d;
+  const double arm = ri - 0.5 * u;
+  const double px = xi + arm * nx, py = yi + arm * ny;
+  const double xa = px - bxi, ya = py - byi, xb = px - bxj, yb = py - byj;
+  const double vrx = (vxi - wi * ya) - (vxj - wj * yb);
+  const double vry = (vyi + wi * xa) - (vyj + wj * xb);
+  const double vn = vrx * nx + vry * ny;
+  const double vs = -vrx * ny + vry * nx;
+  const double fn_trial = kn * u + cn * vn;
+  const double fn = (touching & (fn_trial > 0.0)) ? fn_trial : 0.0;
+  const double old = o.cspring[q];
+  const double spring = old - ks * vs * dt_hist;
+  const double trial = spring - cs * vs;
+  const double cap = mu * fn;
+  const bool sliding = std::fabs(trial) > cap;
+  const double clamped = spring < -cap ? -cap : (cap < spring ? cap : spring);
+  const double fs = touching ? (sliding ? std::copysign(cap, trial) : trial) : 0.0;
+  const double next = touching ? (sliding ? clamped : spring) : 0.0;
+  // An open contact's force is the scalar pass's -0 n + 0 t, signed zeros and all: the kept
+  // records are part of the saved state.
+  const double fx = -fn * nx - fs * ny;
+  const double fy = -fn * ny + fs * nx;
+  o.out[q] = fx;
+  o.out[kBlock + q] = fy;
+  o.out[2 * kBlock + q] = xa * fy - ya * fx + 0.0;
+  o.out[3 * kBlock + q] = -(xb * fy - yb * fx) - 0.0;
+  o.cspring[q] = age ? next : old;
+  o.e_el[q] = touching ? 0.5 * kn * u * u + next * next * hiks : 0.0;
+  o.e_damp[q] = touching ? step_dt * ((fn_trial > 0 ? cn * vn * vn : -kn * u * vn) + (sliding ? 0.0 : cs * vs * vs)) : 0.0;
+  o.e_fric[q] = touching ? (sliding ? -fs * vs * step_dt - (next * next - old * old) * hiks : 0.0) : old * old * hiks;
+  o.e_ratio[q] = touching ? u / ri : -0.0;
+  o.e_touch[q] = touching;
+}
+
+// The disks' records and the contacts' own fields for a run of disk-capsule contacts.
+struct DcLanes {
+  alignas(64) double f[8][kLaneRun];  // side a: x, y, r, body x, body y, vx, vy, w
+  alignas(64) double csm[kLaneRun];
+  alignas(64) double spring[kLaneRun];
+  std::int64_t pair[kLaneRun];  // 8 bytes, as wide as the doubles (see EnergyTerms)
+  std::int64_t cap[kLaneRun];
+  std::int64_t body[kLaneRun];  // the capsule's
+};
+
+[[gnu::target("arch=x86-64-v4"), gnu::always_inline]] inline void dc_lanes(const DdArgs& g, const DcArgs& k,
+                                                                          EnergyTerms& et, double* run_out,
+                                                                          DcLanes& lanes) {
+  const std::int64_t* __restrict cpair = lanes.pair;
+  const std::int64_t* __restrict ccap = lanes.cap;
+  const std::int64_t* __restrict cbody = lanes.body;
+  const double* __restrict csm = lanes.csm;
+  const double* __restrict pkn = g.kn;
+  const double* __restrict pks = g.ks;
+  const double* __restrict pmu = g.mu;
+  const double* __restrict pcn = g.cn;
+  const double* __restrict pcs = g.cs;
+  const double* __restrict phiks = g.hiks;
+  const double* __restrict kax = k.ax;
+  const double* __restrict kay = k.ay;
+  const double* __restrict kbx = k.bx;
+  const double* __restrict kby = k.by;
+  const double* __restrict kr = k.r;
+  const double* __restrict bx = k.body_x;
+  const double* __restrict by = k.body_y;
+  const double* __restrict bvx = k.body_vx;
+  const double* __restrict bvy = k.body_vy;
+  const double* __restrict bw = k.body_w;
+  const DdOut o{lanes.spring, run_out, et.elastic, et.damp, et.fric, et.ratio, et.touching};
+  const double dt_hist = g.dt_hist, step_dt = g.step_dt;
+  const bool age = dt_hist > 0;
+  const auto& f = lanes.f;
+  const double* __restrict xi = f[0];
+  const double* __restrict yi = f[1];
+  const double* __restrict ri = f[2];
+  const double* __restrict bxi = f[3];
+  const double* __restrict byi = f[4];
+  const double* __restrict vxi = f[5];
+  const double* __restrict vyi = f[6];
+  const double* __restrict wi = f[7];
+#pragma omp simd
+  for (std::size_t q = 0; q < kLaneRun; ++q) {
+    const std::int64_t p = cpair[q], c = ccap[q], b = cbody[q];
+    dc_law(q, xi[q], yi[q], ri[q], bxi[q], byi[q], vxi[q], vyi[q], wi[q], kax[c], kay[c], kbx[c], kby[c], kr[c], bx[b],
+           by[b], bvx[b], bvy[b], bw[b], pkn[p], pks[p], pmu[p], pcn[p] * csm[q], pcs[p] * csm[q], phiks[p], dt_hist,
+           step_dt, age, o);
+  }
+}
+
+// A chunk's running sums, added to one contact at a time as respond() adds them.
+struct DcSums {
+  double elastic = 0, damp = 0, fric = 0, max_ratio = 0, sum_ratio = 0;
+  std::int64_t touching = 0;
+};
+
+// Disk-capsule contacts [c0, c1) of the contact list (the disk-disk ones come first).
+[[gnu::target("arch=x86-64-v4")]] void dc_chunk_v4(const DdArgs& g, const DcArgs& k, std::size_t c0, std::size_t c1,
+                                                   DcSums& s, Scatter& sc) {
+  EnergyTerms et;
+  DcLanes lanes;
+  alignas(64) double run_out[4 * kBlock];
+  for (std::size_t b = c0; b < c1; b += kLaneRun) {
+    const std::size_t n = std::min(kLaneRun, c1 - b);
+    for (std::size_t q = 0; q < kLaneRun; q += 8) {
+      std::uint32_t ia[8];  // a short run repeats its last contact
+      for (std::size_t j = 0; j < 8; ++j) ia[j] = g.ca[b + std::min(q + j, n - 1)];
+      records_to_lanes(g.rec, ia, lanes.f, q);
+    }
+    for (std::size_t q = 0; q < kLaneRun; ++q) {
+      const std::size_t c = b + std::min(q, n - 1);
+      lanes.csm[q] = g.csm[c], lanes.spring[q] = g.cspring[c], lanes.pair[q] = g.cpair[c];
+      lanes.cap[q] = g.cb[c], lanes.body[q] = k.body[g.cb[c]];
+    }
+    dc_lanes(g, k, et, run_out, lanes);
+    std::memcpy(g.cspring + b, lanes.spring, n * sizeof(double));
+    for (std::size_t q = 0; q < n; ++q) {
+      s.elastic += et.elastic[q], s.damp += et.damp[q], s.fric += et.fric[q];
+      s.max_ratio = std::max(s.max_ratio, et.ratio[q]), s.sum_ratio += et.ratio[q], s.touching += et.touching[q];
+    }
+    dd_scatter(g, k.body, b, n, run_out, sc);
+  }
 }
 #endif
 
@@ -645,14 +801,27 @@ void World::compute_forces(bool update_history) {
                    pair_soa_.data(), pair_soa_.data() + np, pair_soa_.data() + 2 * np, pair_soa_.data() + 3 * np,
                    pair_soa_.data() + 4 * np, pair_soa_.data() + 5 * np, dt, step_dt,
                    disk_.data(), ebody};
-    both(
-        [&](std::size_t k, std::size_t b, std::size_t e) {
-          DdSums s;
-          Scatter sc = scatter(k);
-          kernel(g, b, e, s, sc);
-          close_lanes(s, acc[k]);
-        },
-        [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
+    const auto dd_chunk_fn = [&](std::size_t k, std::size_t b, std::size_t e) {
+      DdSums s;
+      Scatter sc = scatter(k);
+      kernel(g, b, e, s, sc);
+      close_lanes(s, acc[k]);
+    };
+#ifdef REGOLITH_KERNEL_CLONES
+    if (kernel == dd_chunk_v4) {
+      const DcArgs caps{cp_ax_.data(), cp_ay_.data(), cp_bx_.data(), cp_by_.data(), cp_r_.data(), cp_body_.data(),
+                        bx, by, bvx, bvy, bw};
+      both(dd_chunk_fn, [&](std::size_t k, std::size_t b, std::size_t e) {
+        DcSums s;
+        Scatter sc = scatter(chunks_dd + k);
+        dc_chunk_v4(g, caps, n_dd_ + b, n_dd_ + e, s, sc);
+        Partial& a = acc[chunks_dd + k];
+        a.elastic = s.elastic, a.damp = s.damp, a.fric = s.fric, a.max_ratio = s.max_ratio, a.sum_ratio = s.sum_ratio;
+        a.touching = s.touching;
+      });
+    } else
+#endif
+      both(dd_chunk_fn, [&](std::size_t k, std::size_t b, std::size_t e) { dc.template operator()<false>(k, b, e); });
   }
   contact_forces_kept_ = keep;
 

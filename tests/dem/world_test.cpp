@@ -178,11 +178,24 @@ World every_kind_of_body() {
     if (prev >= 0) w.add_bond(prev, id, 5e6, 0.5);
     prev = id;
   }
+  // Capsules that move, for the disk-capsule pass: a blade ploughing into the pile's top at a
+  // prescribed speed and turning rate, and a free rod thrown at the pile. The blade is body kBlade.
+  BodyDef blade;
+  blade.capsules.push_back({0.01, 0.119, 0.03, 0.119, 1e-3, 0});
+  blade.mass = 0.05, blade.inertia = 2e-6, blade.cx = 0.02, blade.cy = 0.119;
+  blade.vy = -1.0, blade.omega = 30.0, blade.fix = kFixAll;
+  w.add_body(blade);
+  BodyDef rod;
+  rod.capsules.push_back({-0.03, 0.119, -0.015, 0.1195, 1e-3, second});
+  rod.mass = 0.01, rod.inertia = 3e-7, rod.cx = -0.0225, rod.cy = 0.11925;
+  rod.vy = -1.0, rod.omega = -4.0;
+  w.add_body(rod);
   w.add_wall(def.xmin + 0.001, 0.0, def.xmax - 0.001, 0.0, 1);
   w.add_wall(def.xmin + 0.001, 0.0, def.xmin + 0.001, 0.19, 1);
   w.add_wall(def.xmax - 0.001, 0.0, def.xmax - 0.001, 0.19, 1);
   return w;
 }
+constexpr std::size_t kBlade = 2235;
 
 TEST(World, EveryKindOfBodyStepsToTheSameBitsOnEveryInstructionSet) {
   const std::vector<std::uint8_t> start = every_kind_of_body().save();
@@ -192,7 +205,12 @@ TEST(World, EveryKindOfBodyStepsToTheSameBitsOnEveryInstructionSet) {
     if (!kernel_isa_supported(isa)) continue;
     set_kernel_isa(isa);
     World w = World::load(start);
-    ASSERT_TRUE(w.run(16000).ok()) << w.status().message;
+    int blade_pushed = 0;  // of 16 stretches of 1,000 steps, those that end with the blade in the pile
+    for (int k = 0; k < 16; ++k) {
+      ASSERT_TRUE(w.run(1000).ok()) << w.status().message;
+      blade_pushed += w.body_fy()[kBlade] != 0.0;
+    }
+    EXPECT_GE(blade_pushed, 4);
     ASSERT_GT(w.counters().touching, 30);      // landing on the floor and on each other
     ASSERT_GT(w.counters().rebuilds, 100);     // the neighbour list kept up
     // The bond substeps ran (the chain has fallen) and the plunger kept its speed.
