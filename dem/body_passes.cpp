@@ -228,8 +228,26 @@ inline PlaceCheck place_centred_scalar(const BodyArrays& B, DiskRecord* __restri
 // and cosine, as the step has always taken them. (A sine and cosine of plain arithmetic would
 // vectorise, but it moves last bits, and with them every clump bed's results: tried and
 // dropped, see README "Clumps, the neighbour scan and two skins".)
-inline void rotations(const double* __restrict a, std::size_t n, double* __restrict c, double* __restrict s) {
-  for (std::size_t k = 0; k < n; ++k) c[k] = std::cos(a[k]), s[k] = std::sin(a[k]);
+//
+// A body whose one element sits at its centre (l = 0) takes c = 1, s = 0 instead: its element
+// lands at (X + c 0) - s 0 = X whatever c and s are, unless X is a zero, whose sign the
+// library's c and s may flip; so a body at a zero coordinate still takes them. A bed of disks
+// is mostly such bodies, but a chunk of them is placed as centred (place_centred) only if all
+// are: a single disk's centre of mass is now and then an ulp off its centre (so l != 0), and
+// one such disk in 2,048 sends its chunk here.
+inline void rotations(const BodyArrays& B, const ElementLayout& L, std::size_t b0, std::size_t n, double* __restrict c,
+                      double* __restrict s) {
+  const double* __restrict a = B.a + b0;
+  const double* __restrict x = B.x + b0;
+  const double* __restrict y = B.y + b0;
+  const std::uint32_t* __restrict first = L.first + b0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint32_t e = first[k];
+    if (first[k + 1] == e + 1 && L.lx[e] == 0.0 && L.ly[e] == 0.0 && x[k] != 0.0 && y[k] != 0.0)
+      c[k] = 1.0, s[k] = 0.0;
+    else
+      c[k] = std::cos(a[k]), s[k] = std::sin(a[k]);
+  }
 }
 
 // Elements [e, e1) of bodies from bb on, whose rotations are c[b - bb], s[b - bb].
@@ -257,7 +275,7 @@ template <class Elements>
   alignas(64) double c[kBlock], s[kBlock];
   for (std::size_t bb = b0; bb < b1; bb += kBlock) {
     const std::size_t n = std::min(kBlock, b1 - bb);
-    rotations(B.a + bb, n, c, s);
+    rotations(B, L, bb, n, c, s);
     elements(bb, n, L.first[bb], L.first[bb + n], c, s, chk);
   }
   return chk;

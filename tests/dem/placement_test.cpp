@@ -1,7 +1,9 @@
 // The placement of bodies' elements (place_rotated): the same on every instruction set.
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <vector>
 
@@ -26,6 +28,11 @@ TEST(Placement, ElementsGetTheSameBitsOnEveryInstructionSet) {
   for (std::size_t b = 0; b < nb; ++b) {
     x[b] = rng.uniform() - 0.5, y[b] = rng.uniform(), vx[b] = rng.uniform(), vy[b] = rng.uniform(), w[b] = rng.uniform();
     a[b] = (rng.uniform() - 0.5) * (b % 3 == 0 ? 1e4 : 7.0);
+    // Single centred disks at a zero coordinate, at angles whose cosine (and sine) is negative:
+    // X + c 0 - s 0 is then not always X, and the placement must keep what it gives.
+    if (b == 20) x[b] = -0.0, a[b] = 2.5;
+    if (b == 40) y[b] = -0.0, a[b] = -2.5;
+    if (b == 60) x[b] = 0.0, a[b] = -2.5;
     // Now and then one or two bodies of capsules only, with no element: the elements around
     // them do not belong to bodies in a row.
     const int n = b % 97 == 11 || b % 97 == 12 ? 0 : 1 + static_cast<int>(b % 5);
@@ -62,8 +69,9 @@ TEST(Placement, ElementsGetTheSameBitsOnEveryInstructionSet) {
       for (std::size_t e = first[3]; e < first[nb - 2]; ++e) {
         const std::size_t b = body[e];
         const double s = std::sin(a[b]), co = std::cos(a[b]);
-        EXPECT_EQ(disk[e].x, x[b] + co * lx[e] - s * ly[e]) << e;
-        EXPECT_EQ(disk[e].y, y[b] + s * lx[e] + co * ly[e]) << e;
+        // Bit for bit: == would take -0.0 for 0.0.
+        EXPECT_EQ(std::bit_cast<std::uint64_t>(disk[e].x), std::bit_cast<std::uint64_t>(x[b] + co * lx[e] - s * ly[e])) << e;
+        EXPECT_EQ(std::bit_cast<std::uint64_t>(disk[e].y), std::bit_cast<std::uint64_t>(y[b] + s * lx[e] + co * ly[e])) << e;
         if (lx[e] == 0.0 && ly[e] == 0.0) {
           EXPECT_TRUE(disk[e].x == x[b] && disk[e].y == y[b]) << e;
         }
