@@ -221,8 +221,13 @@ void World::rebuild() {
   std::vector<std::uint32_t>& row = count_;
   row.assign(ne + 1, 0);
   std::vector<std::vector<std::uint32_t>> found(chunk_count(ne));
+  // Each chunk's rows sized up front from the old list's density (and the longest run a row
+  // appends before it is filtered), so that they are not grown contact by contact: a rebuild
+  // allocates its scratch once.
+  const double per_element = ne > 0 ? static_cast<double>(old_dd) / static_cast<double>(ne) : 0.0;
   for_chunks(exec(), ne, [&](std::size_t k, std::size_t e0, std::size_t e1) {
     std::vector<std::uint32_t>& f = found[k];
+    f.reserve(static_cast<std::size_t>(1.25 * per_element * static_cast<double>(e1 - e0)) + 1024);
     for (std::size_t i = e0; i < e1; ++i) {
       const std::size_t first = f.size();
       scan(i, f);
@@ -235,6 +240,7 @@ void World::rebuild() {
 
   // Disk-capsule candidates, in (element, capsule) order.
   std::vector<std::pair<std::uint32_t, std::uint32_t>> caps;
+  caps.reserve(old_a_.size() - old_dd + old_a_.size() / 64 + 64);  // about the old list's count, and some
   for (std::size_t k = 0; k < cp_r_.size(); ++k) {
     const double reach = cp_r_[k] + rmax + skin_cap_;
     const double x0 = std::min(cp_ax_[k], cp_bx_[k]) - reach, x1 = std::max(cp_ax_[k], cp_bx_[k]) + reach;

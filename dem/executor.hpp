@@ -4,22 +4,37 @@
 
 #include <algorithm>
 #include <cstddef>
-#include <functional>
+#include <memory>
+#include <type_traits>
 
 namespace dem {
+
+// A task body, called as fn(task): a reference to a callable that outlives the call, not a
+// copy of it. (A std::function holding the step's lambdas allocated on every parallel region.)
+class TaskRef {
+ public:
+  template <class Fn, class = std::enable_if_t<!std::is_same_v<std::decay_t<Fn>, TaskRef>>>
+  TaskRef(const Fn& fn)  // NOLINT: converts from any callable, as std::function does
+      : ctx_(std::addressof(fn)), call_([](const void* c, std::size_t t) { (*static_cast<const Fn*>(c))(t); }) {}
+  void operator()(std::size_t task) const { call_(ctx_, task); }
+
+ private:
+  const void* ctx_;
+  void (*call_)(const void*, std::size_t);
+};
 
 class Executor {
  public:
   virtual ~Executor() = default;
-  // Calls fn(task) for every task in [0, n_tasks), in any order and on any thread.
-  // Each task must write only to memory no other task touches.
-  virtual void run_tasks(std::size_t n_tasks, const std::function<void(std::size_t)>& fn) = 0;
+  // Calls fn(task) for every task in [0, n_tasks), in any order and on any thread, and returns
+  // when all are done. Each task must write only to memory no other task touches.
+  virtual void run_tasks(std::size_t n_tasks, TaskRef fn) = 0;
   virtual int concurrency() const = 0;
 };
 
 class SerialExecutor final : public Executor {
  public:
-  void run_tasks(std::size_t n_tasks, const std::function<void(std::size_t)>& fn) override {
+  void run_tasks(std::size_t n_tasks, TaskRef fn) override {
     for (std::size_t t = 0; t < n_tasks; ++t) fn(t);
   }
   int concurrency() const override { return 1; }
@@ -41,7 +56,8 @@ void for_chunks(Executor& ex, std::size_t n, Fn&& fn) {
     for (std::size_t c = 0; c < n_chunks; ++c) fn(c, c * kChunk, std::min(n, (c + 1) * kChunk));
     return;
   }
-  ex.run_tasks(n_chunks, [&](std::size_t c) { fn(c, c * kChunk, std::min(n, (c + 1) * kChunk)); });
+  const auto task = [&](std::size_t c) { fn(c, c * kChunk, std::min(n, (c + 1) * kChunk)); };
+  ex.run_tasks(n_chunks, task);
 }
 
 // The chunks of two ranges as one set of tasks: fn1(chunk, begin, end) over [0, n1) and

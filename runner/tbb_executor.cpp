@@ -6,6 +6,7 @@
 // that did not join.
 #include "runner/tbb_executor.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <memory>
 #include <stdexcept>
@@ -26,14 +27,16 @@ TbbExecutor::TbbExecutor(int threads) : threads_(threads) {
 
 TbbExecutor::~TbbExecutor() = default;
 
-void TbbExecutor::run_tasks(std::size_t n_tasks, const std::function<void(std::size_t)>& fn) {
-  const std::size_t blocks = std::min<std::size_t>(static_cast<std::size_t>(threads_), n_tasks);
+void TbbExecutor::run_tasks(std::size_t n_tasks, dem::TaskRef fn) {
+  // At most kMaxBlocks blocks, so that their flags live on the stack: the step allocates nothing.
+  constexpr std::size_t kMaxBlocks = 256;
+  const std::size_t blocks = std::min({static_cast<std::size_t>(threads_), n_tasks, kMaxBlocks});
   if (blocks <= 1) {
     for (std::size_t t = 0; t < n_tasks; ++t) fn(t);
     return;
   }
-  std::unique_ptr<std::atomic<bool>[]> taken(new std::atomic<bool>[blocks]);
-  for (std::size_t b = 0; b < blocks; ++b) taken[b] = false;
+  std::atomic<bool> taken[kMaxBlocks];
+  for (std::size_t b = 0; b < blocks; ++b) taken[b].store(false, std::memory_order_relaxed);
   const auto run_block = [&](std::size_t b) {
     for (std::size_t t = b * n_tasks / blocks; t < (b + 1) * n_tasks / blocks; ++t) fn(t);
   };

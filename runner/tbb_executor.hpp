@@ -17,7 +17,7 @@ class TbbExecutor final : public dem::Executor {
  public:
   explicit TbbExecutor(int threads);
   ~TbbExecutor() override;
-  void run_tasks(std::size_t n_tasks, const std::function<void(std::size_t)>& fn) override;
+  void run_tasks(std::size_t n_tasks, dem::TaskRef fn) override;
   int concurrency() const override { return threads_; }
 
  private:

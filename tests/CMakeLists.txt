@@ -30,6 +30,12 @@ regolith_test(dem_tests
 # Checkpoints of earlier formats that this build must still read.
 target_compile_definitions(dem_tests PRIVATE REGOLITH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/dem/data")
 
+# The step's allocations, counted by a replaced operator new: a binary of its own, and not
+# under the sanitizers, which replace operator new themselves.
+if(NOT REGOLITH_SANITIZE)
+  regolith_test(step_alloc_tests dem/allocation_test.cpp)
+endif()
+
 regolith_test(fitting_tests
   fitting/fit_test.cpp
   fitting/mohr_coulomb_test.cpp
