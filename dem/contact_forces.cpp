@@ -148,6 +148,55 @@ struct DdOut {
   double* __restrict e_ratio;
   std::int64_t* __restrict e_touch;
 };
+// The law of one contact in lanes, from its geometry on: the contact point (px, py) on the
+// line n = (nx, ny) from side a into side b, the overlap u, whether it touches, and each side's
+// body (bx, by) moving at (vx, vy, w). normal_force() and tangential_force() of
+// contact_law.hpp, spelt out without calls or branches; both lane passes share it.
+struct LaneLaw {
+  double fx, fy, ta, tb;  // the force on side a; each body's torque about its centre
+  double next;            // the spring after this step (0 when open)
+  double fn_trial, vn, vs, fs;
+  bool sliding;
+};
+[[gnu::always_inline]] inline LaneLaw lane_law(double px, double py, double nx, double ny, double u, bool touching,
+                                               double bxi, double byi, double vxi, double vyi, double wi, double bxj,
+                                               double byj, double vxj, double vyj, double wj, double kn, double ks,
+                                               double mu, double cn, double cs, double dt_hist, double old) {
+  const double xa = px - bxi, ya = py - byi, xb = px - bxj, yb = py - byj;
+  // Contact-point velocities v + w x (p - X).
+  const double vrx = (vxi - wi * ya) - (vxj - wj * yb);
+  const double vry = (vyi + wi * xa) - (vyj + wj * xb);
+  const double vn = vrx * nx + vry * ny;   // approach speed
+  const double vs = -vrx * ny + vry * nx;  // sliding speed along t = (-ny, nx)
+  const double fn_trial = kn * u + cn * vn;
+  const double fn = (touching & (fn_trial > 0.0)) ? fn_trial : 0.0;
+  const double spring = old - ks * vs * dt_hist;
+  const double trial = spring - cs * vs;
+  const double cap = mu * fn;
+  const bool sliding = std::fabs(trial) > cap;
+  const double clamped = spring < -cap ? -cap : (cap < spring ? cap : spring);
+  const double fs = touching ? (sliding ? std::copysign(cap, trial) : trial) : 0.0;
+  const double next = touching ? (sliding ? clamped : spring) : 0.0;
+  const double fx = -fn * nx - fs * ny;
+  const double fy = -fn * ny + fs * nx;
+  // Torques about each body's centre, (p - X) x F.
+  return {fx, fy, xa * fy - ya * fx + 0.0, -(xb * fy - yb * fx) - 0.0, next, fn_trial, vn, vs, fs, sliding};
+}
+
+// Contact q's energy terms: stored springs; dashpot power c v^2 (and, once the no-tension clip
+// holds the force at 0, the spring energy k u |v_n| it lets go); plastic work of sliding; the
+// spring energy of a contact that opens. `ratio` is the overlap over the smaller radius.
+[[gnu::always_inline]] inline void lane_energy(std::size_t q, const LaneLaw& l, bool touching, double u, double ratio,
+                                               double old, double kn, double cn, double cs, double hiks,
+                                               double step_dt, const DdOut& o) {
+  const double next = l.next, vn = l.vn, vs = l.vs;
+  o.e_el[q] = touching ? 0.5 * kn * u * u + next * next * hiks : 0.0;
+  o.e_damp[q] = touching ? step_dt * ((l.fn_trial > 0 ? cn * vn * vn : -kn * u * vn) + (l.sliding ? 0.0 : cs * vs * vs)) : 0.0;
+  o.e_fric[q] = touching ? (l.sliding ? -l.fs * vs * step_dt - (next * next - old * old) * hiks : 0.0) : old * old * hiks;
+  o.e_ratio[q] = touching ? ratio : -0.0;
+  o.e_touch[q] = touching;
+}
+
 [[gnu::always_inline]] inline void dd_law(std::size_t q, double xi, double yi, double ri, double bxi, double byi,
                                           double vxi, double vyi, double wi, double xj, double yj, double rj,
                                           double bxj, double byj, double vxj, double vyj, double wj, double kn,
@@ -165,48 +214,19 @@ struct DdOut {
   const double nx = apart ? dx * inv : 1.0, ny = dy * inv;
   const double u = rs - d;
   const double arm = ri - 0.5 * u;
-  const double px = xi + arm * nx, py = yi + arm * ny;
-  const double xa = px - bxi, ya = py - byi, xb = px - bxj, yb = py - byj;
-  // Contact-point velocities v + w x (p - X).
-  const double vrx = (vxi - wi * ya) - (vxj - wj * yb);
-  const double vry = (vyi + wi * xa) - (vyj + wj * xb);
-  const double vn = vrx * nx + vry * ny;   // approach speed
-  const double vs = -vrx * ny + vry * nx;  // sliding speed along t = (-ny, nx)
-  // normal_force() and tangential_force() of contact_law.hpp, spelt out without calls.
-  const double fn_trial = kn * u + cn * vn;
-  const double fn = (touching & (fn_trial > 0.0)) ? fn_trial : 0.0;
   const double old = o.cspring[q];
-  const double spring = old - ks * vs * dt_hist;
-  const double trial = spring - cs * vs;
-  const double cap = mu * fn;
-  const bool sliding = std::fabs(trial) > cap;
-  const double clamped = spring < -cap ? -cap : (cap < spring ? cap : spring);
-  const double fs = touching ? (sliding ? std::copysign(cap, trial) : trial) : 0.0;
-  const double next = touching ? (sliding ? clamped : spring) : 0.0;
-  const double fx = -fn * nx - fs * ny;
-  const double fy = -fn * ny + fs * nx;
-  // Torques about each body's centre, (p - X) x F.
-  const double ta = xa * fy - ya * fx + 0.0;
-  const double tb = -(xb * fy - yb * fx) - 0.0;
+  const LaneLaw l = lane_law(xi + arm * nx, yi + arm * ny, nx, ny, u, touching, bxi, byi, vxi, vyi, wi, bxj, byj, vxj,
+                             vyj, wj, kn, ks, mu, cn, cs, dt_hist, old);
   // Field-major (the ContactOut fields of contact q at q, kBlock + q, ...): written as
   // records, the four vectors went through a 4 x 8 transpose, 40 shuffles per 8 contacts.
-  o.out[q] = touching ? fx : 0.0;
-  o.out[kBlock + q] = touching ? fy : 0.0;
-  o.out[2 * kBlock + q] = touching ? ta : 0.0;
-  o.out[3 * kBlock + q] = touching ? tb : 0.0;
+  o.out[q] = touching ? l.fx : 0.0;
+  o.out[kBlock + q] = touching ? l.fy : 0.0;
+  o.out[2 * kBlock + q] = touching ? l.ta : 0.0;
+  o.out[3 * kBlock + q] = touching ? l.tb : 0.0;
   // An open contact releases what is left of its spring; a first evaluation ages nothing.
-  const double kept = touching ? next : (old != 0.0 ? 0.0 : old);
+  const double kept = touching ? l.next : (old != 0.0 ? 0.0 : old);
   o.cspring[q] = age ? kept : old;
-  // Energy terms: stored springs; dashpot power c v^2 (and, once the no-tension clip
-  // holds the force at 0, the spring energy k u |v_n| it lets go); plastic work of
-  // sliding; the spring energy of a contact that opens.
-  const double released = old * old * hiks;
-  o.e_el[q] = touching ? 0.5 * kn * u * u + next * next * hiks : 0.0;
-  o.e_damp[q] = touching ? step_dt * ((fn_trial > 0 ? cn * vn * vn : -kn * u * vn) + (sliding ? 0.0 : cs * vs * vs)) : 0.0;
-  o.e_fric[q] = touching ? (sliding ? -fs * vs * step_dt - (next * next - old * old) * hiks : 0.0) : released;
-  const double ratio = u / (ri < rj ? ri : rj);
-  o.e_ratio[q] = touching ? ratio : -0.0;
-  o.e_touch[q] = touching;
+  lane_energy(q, l, touching, u, u / (ri < rj ? ri : rj), old, kn, cn, cs, hiks, step_dt, o);
 }
 
 // Contacts [c0, c0 + n), the disks' and bodies' fields read from the contact and pair arrays.
@@ -475,35 +495,17 @@ struct DcArgs {
   const double u = rs - d;
   const double arm = ri - 0.5 * u;
   const double px = xi + arm * nx, py = yi + arm * ny;
-  const double xa = px - bxi, ya = py - byi, xb = px - bxj, yb = py - byj;
-  const double vrx = (vxi - wi * ya) - (vxj - wj * yb);
-  const double vry = (vyi + wi * xa) - (vyj + wj * xb);
-  const double vn = vrx * nx + vry * ny;
-  const double vs = -vrx * ny + vry * nx;
-  const double fn_trial = kn * u + cn * vn;
-  const double fn = (touching & (fn_trial > 0.0)) ? fn_trial : 0.0;
   const double old = o.cspring[q];
-  const double spring = old - ks * vs * dt_hist;
-  const double trial = spring - cs * vs;
-  const double cap = mu * fn;
-  const bool sliding = std::fabs(trial) > cap;
-  const double clamped = spring < -cap ? -cap : (cap < spring ? cap : spring);
-  const double fs = touching ? (sliding ? std::copysign(cap, trial) : trial) : 0.0;
-  const double next = touching ? (sliding ? clamped : spring) : 0.0;
+  const LaneLaw l = lane_law(px, py, nx, ny, u, touching, bxi, byi, vxi, vyi, wi, bxj, byj, vxj, vyj, wj, kn, ks, mu,
+                             cn, cs, dt_hist, old);
   // An open contact's force is the scalar pass's -0 n + 0 t, signed zeros and all: the kept
   // records are part of the saved state.
-  const double fx = -fn * nx - fs * ny;
-  const double fy = -fn * ny + fs * nx;
-  o.out[q] = fx;
-  o.out[kBlock + q] = fy;
-  o.out[2 * kBlock + q] = xa * fy - ya * fx + 0.0;
-  o.out[3 * kBlock + q] = -(xb * fy - yb * fx) - 0.0;
-  o.cspring[q] = age ? next : old;
-  o.e_el[q] = touching ? 0.5 * kn * u * u + next * next * hiks : 0.0;
-  o.e_damp[q] = touching ? step_dt * ((fn_trial > 0 ? cn * vn * vn : -kn * u * vn) + (sliding ? 0.0 : cs * vs * vs)) : 0.0;
-  o.e_fric[q] = touching ? (sliding ? -fs * vs * step_dt - (next * next - old * old) * hiks : 0.0) : old * old * hiks;
-  o.e_ratio[q] = touching ? u / ri : -0.0;
-  o.e_touch[q] = touching;
+  o.out[q] = l.fx;
+  o.out[kBlock + q] = l.fy;
+  o.out[2 * kBlock + q] = l.ta;
+  o.out[3 * kBlock + q] = l.tb;
+  o.cspring[q] = age ? l.next : old;
+  lane_energy(q, l, touching, u, u / ri, old, kn, cn, cs, hiks, step_dt, o);
 }
 
 // The disks' records and the contacts' own fields for a run of disk-capsule contacts.
