@@ -43,10 +43,9 @@ namespace dem {
 namespace {
 
 // 3,000 disks and 200 two-disk clumps packed a little too tight in a box, so that they spring
-// apart, and a blade turning into them:
-// contacts that open and close, rebuilds every few dozen steps, disk-disk and disk-capsule
-// pairs, centred and rotated placement.
-World thrown_box() {
+// apart, and a blade turning into them: contacts that open and close, rebuilds every few dozen
+// steps, disk-disk and disk-capsule pairs, centred and rotated placement.
+World crowded_box() {
   WorldDef def;
   def.xmin = -0.06, def.xmax = 0.06, def.ymin = -0.01, def.ymax = 0.3;
   MaterialTable m;
@@ -99,13 +98,13 @@ void expect_no_allocation(World& w) {
   EXPECT_LE(most, 24) << "allocations in one rebuild (" << in_rebuilds << " in " << rebuilds << ")";
 }
 
-TEST(Step, AllocatesNothingOnOneThread) {
-  World w = thrown_box();
+TEST(Step, AllocatesNothingBetweenRebuildsOnOneThread) {
+  World w = crowded_box();
   expect_no_allocation(w);
 }
 
-TEST(Step, AllocatesNothingOnTwoThreads) {
-  World w = thrown_box();
+TEST(Step, AllocatesNothingBetweenRebuildsOnTwoThreads) {
+  World w = crowded_box();
   runner::TbbExecutor ex(2);
   w.set_executor(&ex);
   expect_no_allocation(w);
