@@ -259,7 +259,8 @@ struct LaneLaw {
 // A chunk's energy terms in eight lanes (lane_sums.hpp). One running sum over the chunk
 // waited on its own last result at every contact: 6 % of the step on a settled bed.
 
-// One lane's sums, as respond() adds them (the scalar pass).
+// One lane's sums, as respond() adds them (the scalar pass); the vectorised disk-capsule pass
+// keeps a whole chunk's sums in one, in contact order.
 struct LaneSums {
   double elastic = 0, damp = 0, fric = 0, max_ratio = 0, sum_ratio = 0;
   std::int64_t touching = 0;
@@ -562,15 +563,10 @@ struct DcLanes {
   }
 }
 
-// A chunk's running sums, added to one contact at a time as respond() adds them.
-struct DcSums {
-  double elastic = 0, damp = 0, fric = 0, max_ratio = 0, sum_ratio = 0;
-  std::int64_t touching = 0;
-};
-
-// Disk-capsule contacts [c0, c1) of the contact list (the disk-disk ones come first).
+// Disk-capsule contacts [c0, c1) of the contact list (the disk-disk ones come first), their
+// energy terms added into s one contact after another, as respond() adds them.
 [[gnu::target("arch=x86-64-v4")]] void dc_chunk_v4(const DdArgs& g, const DcArgs& k, std::size_t c0, std::size_t c1,
-                                                   DcSums& s, Scatter& sc) {
+                                                   LaneSums& s, Scatter& sc) {
   EnergyTerms et;
   DcLanes lanes;
   alignas(64) double run_out[4 * kBlock];
@@ -814,7 +810,7 @@ void World::compute_forces(bool update_history) {
       const DcArgs caps{cp_ax_.data(), cp_ay_.data(), cp_bx_.data(), cp_by_.data(), cp_r_.data(), cp_body_.data(),
                         bx, by, bvx, bvy, bw};
       both(dd_chunk_fn, [&](std::size_t k, std::size_t b, std::size_t e) {
-        DcSums s;
+        LaneSums s;
         Scatter sc = scatter(chunks_dd + k);
         dc_chunk_v4(g, caps, n_dd_ + b, n_dd_ + e, s, sc);
         Partial& a = acc[chunks_dd + k];
