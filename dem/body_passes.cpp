@@ -49,9 +49,9 @@ inline double fixed_work(const BodyArrays& B, double h, std::size_t b0, std::siz
   for (std::size_t b = b0; b < b1; ++b) {
     const std::uint8_t f = B.fix[b];
     if ((f & kFixAll) == 0 || (kFirst && B.sub && B.sub[b])) continue;
-    if (f & kFixVx) work -= h * B.fx[b] * B.vx[b];
-    if (f & kFixVy) work -= h * B.fy[b] * B.vy[b];
-    if (f & kFixOmega) work -= h * B.tq[b] * B.w[b];
+    if (f & kFixVx) work -= h * B.f[b].fx * B.vx[b];
+    if (f & kFixVy) work -= h * B.f[b].fy * B.vy[b];
+    if (f & kFixOmega) work -= h * B.f[b].tq * B.w[b];
   }
   return work;
 }
@@ -73,9 +73,7 @@ template <bool kForce, bool kSub>
   double* __restrict vx = B.vx;
   double* __restrict vy = B.vy;
   double* __restrict w = B.w;
-  const double* __restrict fx = B.fx;
-  const double* __restrict fy = B.fy;
-  const double* __restrict tq = B.tq;
+  ForceRecord* __restrict force = B.f;
   const double* __restrict m = B.m;
   const double* __restrict inv_m = B.inv_m;
   const double* __restrict inv_i = B.inv_i;
@@ -83,6 +81,8 @@ template <bool kForce, bool kSub>
   const double* __restrict ey = B.ey;
   const std::uint8_t* __restrict fix = B.fix;
   const std::uint8_t* __restrict sub = B.sub;
+  // Before the loop, which clears the forces it has used (prescribed axes keep their speeds).
+  s.work = fixed_work<true>(B, h, b0, b1);
   unsigned bad = 0;
   alignas(64) double sum[kBlock];
   alignas(64) std::int64_t flags[kBlock], still[kBlock];
@@ -96,10 +96,11 @@ template <bool kForce, bool kSub>
       const std::int64_t f = flags[q];
       const double mb = m[b];  // read on every lane: a load under a condition does not vectorise
       const double gm = (f & kNoGravity) ? 0.0 : mb;
-      const double Fx = fx[b] + gm * gx + (kForce ? ex[b] : 0.0);
-      const double Fy = fy[b] + gm * gy + (kForce ? ey[b] : 0.0);
+      const double Fx = force[b].fx + gm * gx + (kForce ? ex[b] : 0.0);
+      const double Fy = force[b].fy + gm * gy + (kForce ? ey[b] : 0.0);
       const double vx0 = vx[b], vy0 = vy[b], w0 = w[b], x0 = x[b], y0 = y[b], a0 = a[b];
-      const double im = inv_m[b], ii = inv_i[b], t = tq[b];
+      const double im = inv_m[b], ii = inv_i[b], t = force[b].tq;
+      force[b] = ForceRecord{};  // used: the force pass adds the next ones into it
       const double vx1 = (f & kFixVx) ? vx0 : vx0 + h * Fx * im;
       const double vy1 = (f & kFixVy) ? vy0 : vy0 + h * Fy * im;
       const double w1 = (f & kFixOmega) ? w0 : w0 + h * t * ii;
@@ -111,7 +112,6 @@ template <bool kForce, bool kSub>
     }
     bad |= any_not_finite(sum, n);
   }
-  s.work = fixed_work<true>(B, h, b0, b1);
   s.finite = bad == 0;
 }
 
@@ -126,9 +126,7 @@ template <bool kForce>
   double* __restrict vx = B.vx;
   double* __restrict vy = B.vy;
   double* __restrict w = B.w;
-  const double* __restrict fx = B.fx;
-  const double* __restrict fy = B.fy;
-  const double* __restrict tq = B.tq;
+  const ForceRecord* __restrict force = B.f;
   const double* __restrict m = B.m;
   const double* __restrict inertia = B.inertia;
   const double* __restrict inv_m = B.inv_m;
@@ -151,7 +149,7 @@ template <bool kForce>
       const std::size_t b = c0 + q;
       const std::int64_t f = flags[q];
       const double mb = m[b], ib = inertia[b], im = inv_m[b], ii = inv_i[b];
-      const double X = x[b], Y = y[b], vx0 = vx[b], vy0 = vy[b], w0 = w[b], cx = fx[b], cy = fy[b], t = tq[b];
+      const double X = x[b], Y = y[b], vx0 = vx[b], vy0 = vy[b], w0 = w[b], cx = force[b].fx, cy = force[b].fy, t = force[b].tq;
       const double gm = (f & kNoGravity) ? 0.0 : mb;
       const double bodyx = gm * gx + (kForce ? ex[b] : 0.0), bodyy = gm * gy + (kForce ? ey[b] : 0.0);
       const double Fx = cx + bodyx, Fy = cy + bodyy;

@@ -13,6 +13,13 @@ namespace dem {
 
 struct DiskRecord;
 
+// A body's contact force (N/m) and torque about its centre (N m/m), as the force pass sums
+// them: one 32-byte record, so that adding a contact into a body is one vector load, add and
+// store. The fourth lane stays 0.
+struct alignas(32) ForceRecord {
+  double fx = 0, fy = 0, tq = 0, pad = 0;
+};
+
 // Raw views of the body arrays (see contact_forces.cpp on aliasing).
 struct BodyArrays {
   double* __restrict x;
@@ -21,9 +28,7 @@ struct BodyArrays {
   double* __restrict vx;
   double* __restrict vy;
   double* __restrict w;
-  const double* __restrict fx;  // contact force and torque
-  const double* __restrict fy;
-  const double* __restrict tq;
+  ForceRecord* __restrict f;  // contact force and torque; the first half-kick clears them
   const double* __restrict m;
   const double* __restrict inertia;
   const double* __restrict inv_m;
@@ -44,7 +49,8 @@ struct HalfKickSums {
   bool finite = true;
 };
 
-// First half-kick and drift of bodies [b0, b1) (the bond-substepped ones stay as they are).
+// First half-kick and drift of bodies [b0, b1) (the bond-substepped ones stay as they are); it
+// clears their contact forces once it has used them.
 void first_half_kick_drift(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s);
 // Second half-kick of bodies [b0, b1), with their kinetic and potential energy.
 void second_half_kick(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s);

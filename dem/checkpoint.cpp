@@ -84,9 +84,10 @@ PairParams get_pair(ByteReader& r) {
 
 // One list of every state member, used by both directions so they cannot drift apart.
 // The disks' centres and radii go between the two parts, as three arrays.
-#define REGOLITH_WORLD_STATE_BODIES(X)                                                                      \
-  X(bx_) X(by_) X(ba_) X(bvx_) X(bvy_) X(bw_) X(bfx_) X(bfy_) X(btq_) X(bm_) X(bi_) X(binv_m_) X(binv_i_)     \
-  X(bex_) X(bey_) X(bfix_) X(belem_) X(bcap_)
+// The bodies' contact forces go between the first two parts, as three arrays.
+#define REGOLITH_WORLD_STATE_BODIES(X) X(bx_) X(by_) X(ba_) X(bvx_) X(bvy_) X(bw_)
+#define REGOLITH_WORLD_STATE_BODIES_2(X) \
+  X(bm_) X(bi_) X(binv_m_) X(binv_i_) X(bex_) X(bey_) X(bfix_) X(belem_) X(bcap_)
 #define REGOLITH_WORLD_STATE(X)                                                                             \
   X(ex_lx_) X(ex_ly_) X(ex_xref_) X(ex_yref_) X(ex_body_) X(ex_mat_) X(cp_lax_) X(cp_lay_) X(cp_lbx_)         \
   X(cp_lby_) X(cp_ax_) X(cp_ay_) X(cp_bx_) X(cp_by_) X(cp_refx_) X(cp_refy_) X(cp_r_) X(cp_body_) X(cp_mat_)   \
@@ -110,6 +111,12 @@ std::vector<std::uint8_t> World::save() const {
   }
 #define X(m) w.vec(m);
   REGOLITH_WORLD_STATE_BODIES(X)
+  for (double ForceRecord::*f : {&ForceRecord::fx, &ForceRecord::fy, &ForceRecord::tq}) {
+    std::vector<double> v(bforce_.size());
+    for (std::size_t b = 0; b < v.size(); ++b) v[b] = bforce_[b].*f;
+    w.vec(v);
+  }
+  REGOLITH_WORLD_STATE_BODIES_2(X)
   for (double DiskRecord::*f : {&DiskRecord::x, &DiskRecord::y, &DiskRecord::r}) {
     std::vector<double> v(disk_.size());
     for (std::size_t e = 0; e < v.size(); ++e) v[e] = disk_[e].*f;
@@ -165,6 +172,12 @@ World World::load(std::span<const std::uint8_t> bytes) {
   }
 #define X(m) r.vec(w.m);
   REGOLITH_WORLD_STATE_BODIES(X)
+  std::vector<double> fx, fy, tq;
+  r.vec(fx), r.vec(fy), r.vec(tq);
+  if (fy.size() != fx.size() || tq.size() != fx.size()) ByteReader::fail("inconsistent array sizes or indices");
+  w.bforce_.resize(fx.size());
+  for (std::size_t b = 0; b < fx.size(); ++b) w.bforce_[b].fx = fx[b], w.bforce_[b].fy = fy[b], w.bforce_[b].tq = tq[b];
+  REGOLITH_WORLD_STATE_BODIES_2(X)
   std::vector<double> ex, ey, er;
   r.vec(ex), r.vec(ey), r.vec(er);
   if (ey.size() != ex.size() || er.size() != ex.size()) ByteReader::fail("inconsistent array sizes or indices");
@@ -214,10 +227,10 @@ World World::load(std::span<const std::uint8_t> bytes) {
   for (std::uint32_t b : w.ex_body_) ok = ok && b < nb;
   for (std::uint32_t b : w.cp_body_) ok = ok && b < nb;
   const std::size_t ncap = w.cp_r_.size();
-  for (const auto* v : {&w.by_, &w.ba_, &w.bvx_, &w.bvy_, &w.bw_, &w.bfx_, &w.bfy_, &w.btq_, &w.bm_, &w.bi_, &w.binv_m_,
+  for (const auto* v : {&w.by_, &w.ba_, &w.bvx_, &w.bvy_, &w.bw_, &w.bm_, &w.bi_, &w.binv_m_,
                         &w.binv_i_})
     ok = ok && v->size() == nb;
-  ok = ok && w.bfix_.size() == nb && (w.bex_.empty() || (w.bex_.size() == nb && w.bey_.size() == nb));
+  ok = ok && w.bforce_.size() == nb && w.bfix_.size() == nb && (w.bex_.empty() || (w.bex_.size() == nb && w.bey_.size() == nb));
   for (const auto* v : {&w.ex_lx_, &w.ex_ly_, &w.ex_xref_, &w.ex_yref_}) ok = ok && v->size() == ne;
   ok = ok && w.ex_mat_.size() == ne && w.ex_body_.size() == ne;
   for (const auto* v : {&w.cp_lax_, &w.cp_lay_, &w.cp_lbx_, &w.cp_lby_, &w.cp_ax_, &w.cp_ay_, &w.cp_bx_, &w.cp_by_})

@@ -76,12 +76,14 @@ inline void respond(const PairConsts& pc, double sqrt_meff, bool touching, doubl
 // chunk's next slot instead (side b's force negated: x + (-f) is x - f to the bit), for
 // World::add_deferred to add in order once every chunk is done.
 struct Scatter {
-  double* __restrict fx;
-  double* __restrict fy;
-  double* __restrict tq;
+  ForceRecord* __restrict force;
   double* __restrict slot;  // fx, fy, torque per slot
   const std::uint8_t* __restrict defer;
   std::uint32_t next;  // the chunk's next slot
+  // A body's record takes a contact as one vector of four lanes (two halves below AVX), each
+  // lane's sum the scalar add's. With three arrays of doubles it took six loads and stores,
+  // each to its own cache line: a third of the disk-disk pass on a settled bed.
+  using Lanes = double __attribute__((vector_size(32)));
   [[gnu::always_inline]] void put(std::size_t c, std::uint32_t ba, std::uint32_t bb, double f_x, double f_y, double ta,
                                   double tb) {
     const std::uint8_t d = defer[c];
@@ -89,13 +91,13 @@ struct Scatter {
       double* q = slot + 3 * std::size_t{next++};
       q[0] = f_x, q[1] = f_y, q[2] = ta;
     } else {
-      fx[ba] += f_x, fy[ba] += f_y, tq[ba] += ta;
+      *reinterpret_cast<Lanes*>(force + ba) += Lanes{f_x, f_y, ta, 0.0};
     }
     if (d & 2u) {
       double* q = slot + 3 * std::size_t{next++};
       q[0] = -f_x, q[1] = -f_y, q[2] = tb;
     } else {
-      fx[bb] -= f_x, fy[bb] -= f_y, tq[bb] += tb;
+      *reinterpret_cast<Lanes*>(force + bb) += Lanes{-f_x, -f_y, tb, 0.0};  // x + (-f) is x - f to the bit
     }
   }
 };
@@ -698,7 +700,7 @@ void World::compute_forces(bool update_history) {
     for_chunks(exec(), bx_.size(), [this](std::size_t, std::size_t b0, std::size_t b1) { clear_forces(b0, b1); });
   forces_cleared_ = false;
   const auto scatter = [this](std::size_t chunk) {
-    return Scatter{bfx_.data(), bfy_.data(), btq_.data(), slot_.data(), ct_defer_.data(), defer_base_[chunk]};
+    return Scatter{bforce_.data(), slot_.data(), ct_defer_.data(), defer_base_[chunk]};
   };
   const double step_dt = dt_;
   // Captured by value: pointers held in the closure would be reloaded on every iteration.
@@ -851,18 +853,17 @@ void World::add_deferred(std::size_t b0, std::size_t b1) {
   const std::uint32_t* __restrict begin = defer_begin_.data();
   const std::uint32_t* __restrict slots = defer_slot_.data();
   const double* __restrict slot = slot_.data();
-  double* __restrict fx = bfx_.data();
-  double* __restrict fy = bfy_.data();
-  double* __restrict tq = btq_.data();
+  ForceRecord* __restrict force = bforce_.data();
   const auto k0 = static_cast<std::size_t>(std::lower_bound(defer_body_.begin(), defer_body_.end(), b0) - defer_body_.begin());
   for (std::size_t k = k0; k < defer_body_.size() && body[k] < b1; ++k) {
     const std::uint32_t b = body[k];
-    double x = fx[b], y = fy[b], t = tq[b];
+    ForceRecord& f = force[b];
+    double x = f.fx, y = f.fy, t = f.tq;
     for (std::uint32_t r = begin[k]; r < begin[k + 1]; ++r) {
       const double* q = slot + 3 * std::size_t{slots[r]};
       x += q[0], y += q[1], t += q[2];
     }
-    fx[b] = x, fy[b] = y, tq[b] = t;
+    f.fx = x, f.fy = y, f.tq = t;
   }
 }
 

@@ -113,9 +113,7 @@ int World::add_body(const BodyDef& def) {
   bvx_.push_back(def.vx);
   bvy_.push_back(def.vy);
   bw_.push_back(def.omega);
-  bfx_.push_back(0);
-  bfy_.push_back(0);
-  btq_.push_back(0);
+  bforce_.push_back({});
   bm_.push_back(mass);
   bi_.push_back(inertia);
   binv_m_.push_back(mass > 0 ? 1.0 / mass : 0.0);
@@ -277,11 +275,12 @@ void World::step_bonded(double& fixed_work) {
   for (std::uint32_t b : sub_bodies_) {
     const std::uint8_t f = bfix_[b];
     const double gm = (f & kNoGravity) ? 0.0 : bm_[b];
-    const double fx = bfx_[b] + gm * gx + (bex_.empty() ? 0.0 : bex_[b]);
-    const double fy = bfy_[b] + gm * gy + (bey_.empty() ? 0.0 : bey_[b]);
-    if (f & kFixVx) fixed_work -= h * bfx_[b] * bvx_[b]; else bvx_[b] += h * fx * binv_m_[b];
-    if (f & kFixVy) fixed_work -= h * bfy_[b] * bvy_[b]; else bvy_[b] += h * fy * binv_m_[b];
-    if (f & kFixOmega) fixed_work -= h * btq_[b] * bw_[b]; else bw_[b] += h * btq_[b] * binv_i_[b];
+    const ForceRecord& c = bforce_[b];
+    const double fx = c.fx + gm * gx + (bex_.empty() ? 0.0 : bex_[b]);
+    const double fy = c.fy + gm * gy + (bey_.empty() ? 0.0 : bey_[b]);
+    if (f & kFixVx) fixed_work -= h * c.fx * bvx_[b]; else bvx_[b] += h * fx * binv_m_[b];
+    if (f & kFixVy) fixed_work -= h * c.fy * bvy_[b]; else bvy_[b] += h * fy * binv_m_[b];
+    if (f & kFixOmega) fixed_work -= h * c.tq * bw_[b]; else bw_[b] += h * c.tq * binv_i_[b];
   }
   const auto kick = [&] {
     for (std::uint32_t b : sub_bodies_) {
@@ -369,9 +368,10 @@ void World::damp_local(double alpha) {
     // A bonded body's bond force is left out: it swings at the substeps' frequency, and its
     // value at the step's end says nothing of how far the body is from balance (with it, the
     // membranes of a biaxial test froze where they were and the sample did not consolidate).
-    if (!(f & kFixVx)) removed += reduce(bvx_[b], bfx_[b] + gm * def_.gx + ex, binv_m_[b]);
-    if (!(f & kFixVy)) removed += reduce(bvy_[b], bfy_[b] + gm * def_.gy + ey, binv_m_[b]);
-    if (!(f & kFixOmega)) removed_r += reduce(bw_[b], btq_[b], 1.0 / bi_[b]);
+    const ForceRecord& c = bforce_[b];
+    if (!(f & kFixVx)) removed += reduce(bvx_[b], c.fx + gm * def_.gx + ex, binv_m_[b]);
+    if (!(f & kFixVy)) removed += reduce(bvy_[b], c.fy + gm * def_.gy + ey, binv_m_[b]);
+    if (!(f & kFixOmega)) removed_r += reduce(bw_[b], c.tq, 1.0 / bi_[b]);
   }
   energy_.kinetic_translational = std::max(0.0, energy_.kinetic_translational - removed);
   energy_.kinetic_rotational = std::max(0.0, energy_.kinetic_rotational - removed_r);
@@ -531,7 +531,7 @@ void World::scale_inertia(double f, int first_body) {
 std::size_t World::memory_bytes() const {
   std::size_t n = 0;
   const auto add = [&n](const auto&... v) { ((n += v.capacity() * sizeof(typename std::decay_t<decltype(v)>::value_type)), ...); };
-  add(bx_, by_, ba_, bvx_, bvy_, bw_, bfx_, bfy_, btq_, bm_, bi_, binv_m_, binv_i_, bex_, bey_, bfix_, belem_, bcap_, servos_);
+  add(bx_, by_, ba_, bvx_, bvy_, bw_, bforce_, bm_, bi_, binv_m_, binv_i_, bex_, bey_, bfix_, belem_, bcap_, servos_);
   add(disk_, ex_lx_, ex_ly_, ex_xref_, ex_yref_, ex_body_, ex_mat_, centred_chunk_);
   add(cp_lax_, cp_lay_, cp_lbx_, cp_lby_, cp_ax_, cp_ay_, cp_bx_, cp_by_, cp_refx_, cp_refy_, cp_r_, cp_body_, cp_mat_);
   add(ct_a_, ct_b_, ct_pair_, ct_sqrt_meff_, ct_spring_, ct_roll_, ct_out_, ct_defer_, defer_base_, defer_body_, defer_begin_,
@@ -724,10 +724,11 @@ void World::index_centred_chunks() {
 
 void World::shrink_storage() {
   // Bodies arrive one by one; give back what vector growth over-reserved.
-  for (auto* v : {&bx_, &by_, &ba_, &bvx_, &bvy_, &bw_, &bfx_, &bfy_, &btq_, &bm_, &bi_, &binv_m_, &binv_i_, &bex_, &bey_,
+  for (auto* v : {&bx_, &by_, &ba_, &bvx_, &bvy_, &bw_, &bm_, &bi_, &binv_m_, &binv_i_, &bex_, &bey_,
                   &ex_lx_, &ex_ly_, &ex_xref_, &ex_yref_})
     v->shrink_to_fit();
   for (auto* v : {&belem_, &bcap_, &ex_body_}) v->shrink_to_fit();
+  bforce_.shrink_to_fit();
   bfix_.shrink_to_fit();
   ex_mat_.shrink_to_fit();
   disk_.shrink_to_fit();
@@ -747,7 +748,7 @@ Status World::step() {
   if (!status_.ok()) return status_;
   prepare();
   for (const auto& [b, s] : servos_) {
-    const double measured = s.axis == 0 ? bfx_[b] : bfy_[b];
+    const double measured = s.axis == 0 ? bforce_[b].fx : bforce_[b].fy;
     const double v = std::clamp(s.gain * (s.target - measured), -s.max_speed, s.max_speed);
     (s.axis == 0 ? bvx_[b] : bvy_[b]) = v;
   }
@@ -809,7 +810,7 @@ Status World::run(std::int64_t steps) {
 
 BodyArrays World::body_arrays() {
   return {bx_.data(),  by_.data(),  ba_.data(), bvx_.data(), bvy_.data(), bw_.data(),
-          bfx_.data(), bfy_.data(), btq_.data(), bm_.data(), bi_.data(), binv_m_.data(),
+          bforce_.data(), bm_.data(), bi_.data(), binv_m_.data(),
           binv_i_.data(), bex_.empty() ? nullptr : bex_.data(), bey_.empty() ? nullptr : bey_.data(), bfix_.data(),
           bsub_.empty() ? nullptr : bsub_.data()};
 }
@@ -825,7 +826,6 @@ void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
     partial_[chunk].work = s.work;
     partial_[chunk].finite = s.finite;
     place_elements(chunk, b0, b1);  // while the bodies are in cache
-    clear_forces(b0, b1);  // used: the force pass adds the next ones into them
   });
   forces_cleared_ = true;
   for (std::size_t c = 0; c < chunk_count(nb); ++c) {

@@ -54,17 +54,20 @@ struct ContactOut {
 static_assert(sizeof(ContactOut) == 4 * sizeof(double), "the vectorised pass writes ContactOut as 4 doubles");
 
 // One field of the disks' records, read like an array.
-class DiskField {
+template <class Record>
+class RecordField {
  public:
-  DiskField(const double* first, std::size_t n) : p_(first), n_(n) {}
+  RecordField(const double* first, std::size_t n) : p_(first), n_(n) {}
   double operator[](std::size_t e) const { return p_[kStride * e]; }
   std::size_t size() const { return n_; }
 
  private:
-  static constexpr std::size_t kStride = sizeof(DiskRecord) / sizeof(double);
+  static constexpr std::size_t kStride = sizeof(Record) / sizeof(double);
   const double* p_;
   std::size_t n_;
 };
+using DiskField = RecordField<DiskRecord>;
+using ForceField = RecordField<ForceRecord>;  // one field of the bodies' ForceRecords
 
 struct Status {
   StopReason reason = StopReason::none;
@@ -264,9 +267,10 @@ class World {
   std::span<const double> body_vx() const { return bvx_; }
   std::span<const double> body_vy() const { return bvy_; }
   std::span<const double> body_omega() const { return bw_; }
-  std::span<const double> body_fx() const { return bfx_; }  // contact force, N/m
-  std::span<const double> body_fy() const { return bfy_; }
-  std::span<const double> body_torque() const { return btq_; }  // contact torque about the centre, N m/m
+  ForceField body_fx() const { return {bforce_.empty() ? nullptr : &bforce_[0].fx, bforce_.size()}; }  // contact force, N/m
+  ForceField body_fy() const { return {bforce_.empty() ? nullptr : &bforce_[0].fy, bforce_.size()}; }
+  // Contact torque about the centre, N m/m.
+  ForceField body_torque() const { return {bforce_.empty() ? nullptr : &bforce_[0].tq, bforce_.size()}; }
   std::span<const double> body_mass() const { return bm_; }
   // Constant body forces set on top of gravity (empty when none was ever set), N/m.
   std::span<const double> body_force_x() const { return bex_; }
@@ -327,9 +331,8 @@ class World {
   void add_deferred(std::size_t b0, std::size_t b1);  // the slots of bodies [b0, b1)
   void finish_forces(bool kick);  // every body's slots, then (with kick) the second half-kick
   void clear_forces(std::size_t b0, std::size_t b1) {
-    std::fill(bfx_.begin() + static_cast<std::ptrdiff_t>(b0), bfx_.begin() + static_cast<std::ptrdiff_t>(b1), 0.0);
-    std::fill(bfy_.begin() + static_cast<std::ptrdiff_t>(b0), bfy_.begin() + static_cast<std::ptrdiff_t>(b1), 0.0);
-    std::fill(btq_.begin() + static_cast<std::ptrdiff_t>(b0), btq_.begin() + static_cast<std::ptrdiff_t>(b1), 0.0);
+    std::fill(bforce_.begin() + static_cast<std::ptrdiff_t>(b0), bforce_.begin() + static_cast<std::ptrdiff_t>(b1),
+              ForceRecord{});
   }
   void kick_second_half(std::size_t chunk, std::size_t b0, std::size_t b1);
   void reduce_second_half(double& fixed_work, bool& finite);
@@ -360,7 +363,7 @@ class World {
 
   // Bodies.
   std::vector<double> bx_, by_, ba_, bvx_, bvy_, bw_;  // m, rad, m/s, rad/s
-  std::vector<double> bfx_, bfy_, btq_;                // contact force N/m, torque N m/m
+  std::vector<ForceRecord> bforce_;                    // contact force N/m, torque N m/m
   std::vector<double> bm_, bi_, binv_m_, binv_i_;      // kg/m, kg m^2/m and inverses (0 when fixed)
   std::vector<double> bex_, bey_;                      // constant body force besides gravity, N/m (empty: none)
   std::vector<std::uint8_t> bfix_;
@@ -447,7 +450,7 @@ class World {
   bool rolling_on_ = false;
   bool keep_contact_forces_ = true;
   bool contact_forces_kept_ = false;  // ct_out_ holds the last force evaluation's
-  bool forces_cleared_ = false;  // the first half-kick zeroed bfx_, bfy_, btq_ after using them
+  bool forces_cleared_ = false;  // the first half-kick zeroed bforce_ after using it
   // skin_, skin_cap_: those the contact list's disk-disk and disk-capsule pairs were built with.
   double dt_ = 0, dt_crit_ = 0, skin_ = 0, skin_cap_ = 0;
   double growth_ = 0;  // largest radius growth since the last rebuild, m

@@ -30,7 +30,8 @@ double unbalanced_force_ratio(const World& w) {
   double contact = 0;
   std::size_t n_contacts = 0;
   for (const World::ContactView& c : w.touching_contacts()) contact += std::hypot(c.fx, c.fy), ++n_contacts;
-  const auto fx = w.body_fx(), fy = w.body_fy(), m = w.body_mass();
+  const auto fx = w.body_fx(), fy = w.body_fy();
+  const auto m = w.body_mass();
   const auto ex = w.body_force_x(), ey = w.body_force_y();  // empty when none was set
   double net = 0;
   std::size_t n_bodies = 0;

@@ -21,7 +21,7 @@ namespace {
 TEST(Placement, ElementsGetTheSameBitsOnEveryInstructionSet) {
   Random rng(5);
   const std::size_t nb = 20000;  // 78 blocks of 256 bodies, each with its last group of elements
-  std::vector<double> x(nb), y(nb), a(nb), vx(nb), vy(nb), w(nb), zero(nb, 0.0), one(nb, 1.0);
+  std::vector<double> x(nb), y(nb), a(nb), vx(nb), vy(nb), w(nb), one(nb, 1.0);
   std::vector<std::uint8_t> fix(nb, 0);
   std::vector<std::uint32_t> first{0}, body;
   std::vector<double> lx, ly;
@@ -47,9 +47,9 @@ TEST(Placement, ElementsGetTheSameBitsOnEveryInstructionSet) {
   const std::size_t ne = body.size();
   std::vector<double> xref(ne), yref(ne);
   for (std::size_t e = 0; e < ne; ++e) xref[e] = x[body[e]] + 1e-4 * rng.uniform(), yref[e] = y[body[e]];
-  const BodyArrays B{x.data(),    y.data(),    a.data(),    vx.data(),   vy.data(),   w.data(),  zero.data(), zero.data(),
-                     zero.data(), one.data(),  one.data(),  one.data(),  one.data(),  nullptr,   nullptr,     fix.data(),
-                     nullptr};
+  std::vector<ForceRecord> force(nb);
+  const BodyArrays B{x.data(),   y.data(),   a.data(),   vx.data(), vy.data(), w.data(),  force.data(), one.data(),
+                     one.data(), one.data(), one.data(), nullptr,   nullptr,   fix.data(), nullptr};
   const ElementLayout L{first.data(), body.data(), lx.data(), ly.data(), xref.data(), yref.data()};
   const Domain box{-0.45, 0.45, 0.0, 2.0};  // some bodies lie outside
 

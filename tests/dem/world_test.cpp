@@ -266,8 +266,10 @@ World small_heap() {
 // bit. Their energies agree to rounding: the file below was written before the energies were
 // summed in lanes (lane_sums.hpp), which moved their last bits and nothing else.
 void expect_same_motion(const World& a, const World& b) {
-  const auto same = [](std::span<const double> x, std::span<const double> y) {
-    return x.size() == y.size() && std::equal(x.begin(), x.end(), y.begin());
+  const auto same = [](const auto& x, const auto& y) {
+    bool equal = x.size() == y.size();
+    for (std::size_t k = 0; equal && k < x.size(); ++k) equal = x[k] == y[k];
+    return equal;
   };
   EXPECT_TRUE(same(a.body_x(), b.body_x()) && same(a.body_y(), b.body_y()) && same(a.body_angle(), b.body_angle()));
   EXPECT_TRUE(same(a.body_vx(), b.body_vx()) && same(a.body_vy(), b.body_vy()) && same(a.body_omega(), b.body_omega()));
