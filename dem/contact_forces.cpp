@@ -443,8 +443,19 @@ template <bool kUniform>
     }
     std::int64_t mixed = 0;  // nonzero if the run has more than one pair of materials
     const std::int64_t p0 = g.cpair[b];
+    const bool full = n == kLaneRun;
+    if (full) {
+      // Vector moves: GCC made the loop below two calls of `rep movsq`, which take tens of
+      // cycles to start (4 % of the pass).
+      for (std::size_t q = 0; q < kLaneRun; q += 8) {
+        _mm512_store_pd(lanes.csm + q, _mm512_loadu_pd(g.csm + b + q));
+        _mm512_store_pd(lanes.spring + q, _mm512_loadu_pd(g.cspring + b + q));
+      }
+    } else {
+      for (std::size_t q = 0; q < n; ++q) lanes.csm[q] = g.csm[b + q], lanes.spring[q] = g.cspring[b + q];
+    }
     for (std::size_t q = 0; q < n; ++q) {
-      lanes.csm[q] = g.csm[b + q], lanes.spring[q] = g.cspring[b + q], lanes.pair[q] = g.cpair[b + q];
+      lanes.pair[q] = g.cpair[b + q];
       mixed |= lanes.pair[q] ^ p0;
     }
     for (std::size_t q = n; q < kLaneRun; ++q)
@@ -453,7 +464,10 @@ template <bool kUniform>
       dd_lanes<true>(g, et, run_out, lanes);
     else
       dd_lanes<false>(g, et, run_out, lanes);
-    std::memcpy(g.cspring + b, lanes.spring, n * sizeof(double));
+    if (full)
+      for (std::size_t q = 0; q < kLaneRun; q += 8) _mm512_storeu_pd(g.cspring + b + q, _mm512_load_pd(lanes.spring + q));
+    else
+      std::memcpy(g.cspring + b, lanes.spring, n * sizeof(double));
     dd_sum(et, n, s);
     dd_scatter(g, g.ebody, b, n, run_out, sc);
   }
