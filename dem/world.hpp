@@ -53,7 +53,7 @@ struct ContactOut {
 };
 static_assert(sizeof(ContactOut) == 4 * sizeof(double), "the vectorised pass writes ContactOut as 4 doubles");
 
-// One field of the disks' records, read like an array.
+// One field of an array of records (the disks', the bodies' forces), read like an array.
 template <class Record>
 class RecordField {
  public:
@@ -267,9 +267,9 @@ class World {
   std::span<const double> body_vx() const { return bvx_; }
   std::span<const double> body_vy() const { return bvy_; }
   std::span<const double> body_omega() const { return bw_; }
-  ForceField body_fx() const { return {bforce_.empty() ? nullptr : &bforce_[0].fx, bforce_.size()}; }  // contact force, N/m
+  // Contact force (N/m) and torque about the centre (N m/m).
+  ForceField body_fx() const { return {bforce_.empty() ? nullptr : &bforce_[0].fx, bforce_.size()}; }
   ForceField body_fy() const { return {bforce_.empty() ? nullptr : &bforce_[0].fy, bforce_.size()}; }
-  // Contact torque about the centre, N m/m.
   ForceField body_torque() const { return {bforce_.empty() ? nullptr : &bforce_[0].tq, bforce_.size()}; }
   std::span<const double> body_mass() const { return bm_; }
   // Constant body forces set on top of gravity (empty when none was ever set), N/m.
