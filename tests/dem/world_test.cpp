@@ -697,7 +697,7 @@ TEST(DenseBed, DisksAreSettledAndStayPut) {
   // Issue 9's memory budget, with the contact list and its history: 300 bytes per element.
   // The old list of a rebuild is released after its history is merged, the cell grid after
   // the rebuild, and no contact's force is kept: each is added into its bodies as it comes.
-  // Measured here: 280.
+  // Measured here: 280 before each body's force became a 32-byte record (8 bytes more each).
   const double bytes = static_cast<double>(w.memory_bytes()) / w.element_count();
   EXPECT_LT(bytes, 300);
   // Kept on request, the contacts' forces come back from the next step.
