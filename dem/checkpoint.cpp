@@ -2,9 +2,11 @@
 // back. Everything that shapes later steps is saved, including the neighbour list and the
 // reference positions of the last rebuild, so a resumed run repeats the same bits.
 #include <cstring>
+#include <initializer_list>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 #include "dem/bytes.hpp"
 #include "dem/hash.hpp"
@@ -80,6 +82,26 @@ PairParams get_pair(ByteReader& r) {
   return p;
 }
 
+// Three fields of an array of records (the disks' centres and radii, the bodies' forces) as
+// three arrays, and back.
+template <class Record>
+void put_fields(ByteWriter& w, const std::vector<Record>& in, std::initializer_list<double Record::*> fields) {
+  std::vector<double> v(in.size());
+  for (double Record::*f : fields) {
+    for (std::size_t k = 0; k < v.size(); ++k) v[k] = in[k].*f;
+    w.vec(v);
+  }
+}
+
+template <class Record>
+void get_fields(ByteReader& r, std::vector<Record>& out, double Record::*a, double Record::*b, double Record::*c) {
+  std::vector<double> va, vb, vc;
+  r.vec(va), r.vec(vb), r.vec(vc);
+  if (vb.size() != va.size() || vc.size() != va.size()) ByteReader::fail("inconsistent array sizes or indices");
+  out.resize(va.size());
+  for (std::size_t k = 0; k < va.size(); ++k) out[k].*a = va[k], out[k].*b = vb[k], out[k].*c = vc[k];
+}
+
 }  // namespace
 
 // One list of every state member, used by both directions so they cannot drift apart.
@@ -111,17 +133,9 @@ std::vector<std::uint8_t> World::save() const {
   }
 #define X(m) w.vec(m);
   REGOLITH_WORLD_STATE_BODIES(X)
-  for (double ForceRecord::*f : {&ForceRecord::fx, &ForceRecord::fy, &ForceRecord::tq}) {
-    std::vector<double> v(bforce_.size());
-    for (std::size_t b = 0; b < v.size(); ++b) v[b] = bforce_[b].*f;
-    w.vec(v);
-  }
+  put_fields(w, bforce_, {&ForceRecord::fx, &ForceRecord::fy, &ForceRecord::tq});
   REGOLITH_WORLD_STATE_BODIES_2(X)
-  for (double DiskRecord::*f : {&DiskRecord::x, &DiskRecord::y, &DiskRecord::r}) {
-    std::vector<double> v(disk_.size());
-    for (std::size_t e = 0; e < v.size(); ++e) v[e] = disk_[e].*f;
-    w.vec(v);
-  }
+  put_fields(w, disk_, {&DiskRecord::x, &DiskRecord::y, &DiskRecord::r});
   REGOLITH_WORLD_STATE(X)
   static const std::vector<ContactOut> kNone;
   w.vec(contact_forces_kept_ ? ct_out_ : kNone);
@@ -172,17 +186,9 @@ World World::load(std::span<const std::uint8_t> bytes) {
   }
 #define X(m) r.vec(w.m);
   REGOLITH_WORLD_STATE_BODIES(X)
-  std::vector<double> fx, fy, tq;
-  r.vec(fx), r.vec(fy), r.vec(tq);
-  if (fy.size() != fx.size() || tq.size() != fx.size()) ByteReader::fail("inconsistent array sizes or indices");
-  w.bforce_.resize(fx.size());
-  for (std::size_t b = 0; b < fx.size(); ++b) w.bforce_[b].fx = fx[b], w.bforce_[b].fy = fy[b], w.bforce_[b].tq = tq[b];
+  get_fields(r, w.bforce_, &ForceRecord::fx, &ForceRecord::fy, &ForceRecord::tq);
   REGOLITH_WORLD_STATE_BODIES_2(X)
-  std::vector<double> ex, ey, er;
-  r.vec(ex), r.vec(ey), r.vec(er);
-  if (ey.size() != ex.size() || er.size() != ex.size()) ByteReader::fail("inconsistent array sizes or indices");
-  w.disk_.resize(ex.size());
-  for (std::size_t e = 0; e < ex.size(); ++e) w.disk_[e].x = ex[e], w.disk_[e].y = ey[e], w.disk_[e].r = er[e];
+  get_fields(r, w.disk_, &DiskRecord::x, &DiskRecord::y, &DiskRecord::r);
   REGOLITH_WORLD_STATE(X)
   r.vec(w.ct_out_);
   if (format == 2) {  // the bodies' gather lists: derived now
