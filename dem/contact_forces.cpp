@@ -82,8 +82,9 @@ struct Scatter {
   std::uint32_t next;  // the chunk's next slot
   // A body's record takes a contact as one vector of four lanes (two halves below AVX), each
   // lane's sum the scalar add's. With three arrays of doubles it took six loads and stores,
-  // each to its own cache line: a third of the disk-disk pass on a settled bed.
-  using Lanes = double __attribute__((vector_size(32)));
+  // each to its own cache line: a third of the disk-disk pass on a settled bed. (may_alias:
+  // the vector is read and written where the record's doubles are, as __m256d would be.)
+  typedef double Lanes __attribute__((vector_size(32), may_alias));
   [[gnu::always_inline]] void put(std::size_t c, std::uint32_t ba, std::uint32_t bb, double f_x, double f_y, double ta,
                                   double tb) {
     const std::uint8_t d = defer[c];
