@@ -200,6 +200,21 @@ struct LaneLaw {
   o.e_touch[q] = touching;
 }
 
+// The distance between the centres (or from a disk's centre to a capsule's core), and its
+// inverse where it is not 0, lane by lane for both lane laws. Every lane divides and then
+// picks its result: a division under a condition would keep the compiler from vectorising
+// (it may trap).
+struct LaneGap {
+  double d, inv;  // inv is 0 where d is
+  bool apart;     // d > 0
+};
+[[gnu::always_inline]] inline LaneGap lane_gap(double d2) {
+  const double d = std::sqrt(d2);
+  const double inv_any = 1.0 / d;
+  const bool apart = d > 0;
+  return {d, apart ? inv_any : 0.0, apart};
+}
+
 [[gnu::always_inline]] inline void dd_law(std::size_t q, double xi, double yi, double ri, double bxi, double byi,
                                           double vxi, double vyi, double wi, double xj, double yj, double rj,
                                           double bxj, double byj, double vxj, double vyj, double wj, double kn,
@@ -208,14 +223,9 @@ struct LaneLaw {
   const double dx = xj - xi, dy = yj - yi;
   const double d2 = dx * dx + dy * dy, rs = ri + rj;
   const bool touching = d2 < rs * rs;
-  const double d = std::sqrt(d2);
-  // Every operation is done on every lane and the lanes pick their results: a division
-  // under a condition would keep the compiler from vectorising (it may trap).
-  const double inv_any = 1.0 / d;
-  const bool apart = d > 0;
-  const double inv = apart ? inv_any : 0.0;
-  const double nx = apart ? dx * inv : 1.0, ny = dy * inv;
-  const double u = rs - d;
+  const LaneGap g = lane_gap(d2);
+  const double nx = g.apart ? dx * g.inv : 1.0, ny = dy * g.inv;
+  const double u = rs - g.d;
   const double arm = ri - 0.5 * u;
   const double old = o.cspring[q];
   const LaneLaw l = lane_law(xi + arm * nx, yi + arm * ny, nx, ny, u, touching, bxi, byi, vxi, vyi, wi, bxj, byj, vxj,
@@ -505,12 +515,9 @@ struct DcArgs {
   const double dx = (ax + t * ux) - xi, dy = (ay + t * uy) - yi;
   const double d2 = dx * dx + dy * dy, rs = ri + rk;
   const bool touching = d2 < rs * rs;
-  const double d = std::sqrt(d2);
-  const double inv_any = 1.0 / d;
-  const bool apart = d > 0;
-  const double inv = apart ? inv_any : 0.0;
-  const double nx = apart ? dx * inv : 0.0, ny = apart ? dy * inv : -1.0;
-  const double u = rs - d;
+  const LaneGap g = lane_gap(d2);
+  const double nx = g.apart ? dx * g.inv : 0.0, ny = g.apart ? dy * g.inv : -1.0;
+  const double u = rs - g.d;
   const double arm = ri - 0.5 * u;
   const double px = xi + arm * nx, py = yi + arm * ny;
   const double old = o.cspring[q];
