@@ -351,8 +351,12 @@ void World::damp_velocities(double keep) {
   energy_.dissipated_damping += removed;
 }
 
-void World::damp_local(double alpha) {
+void World::damp_local(double alpha, int free_y_from) {
   if (!(alpha >= 0 && alpha < 1)) bad("damp_local: alpha = " + fmt(alpha) + " must be within [0, 1)");
+  const std::size_t nb = bx_.size();
+  if (free_y_from > static_cast<int>(nb))
+    bad("damp_local: free_y_from = " + std::to_string(free_y_from) + " is beyond the " + std::to_string(nb) + " bodies");
+  const std::size_t damp_y_to = free_y_from < 0 ? nb : static_cast<std::size_t>(free_y_from);
   double removed = 0, removed_r = 0;
   const auto reduce = [&](double& v, double f, double inv_m) {
     const double dv = alpha * std::fabs(f) * dt_ * inv_m;
@@ -370,7 +374,7 @@ void World::damp_local(double alpha) {
     // membranes of a biaxial test froze where they were and the sample did not consolidate).
     const ForceRecord& c = bforce_[b];
     if (!(f & kFixVx)) removed += reduce(bvx_[b], c.fx + gm * def_.gx + ex, binv_m_[b]);
-    if (!(f & kFixVy)) removed += reduce(bvy_[b], c.fy + gm * def_.gy + ey, binv_m_[b]);
+    if (!(f & kFixVy) && b < damp_y_to) removed += reduce(bvy_[b], c.fy + gm * def_.gy + ey, binv_m_[b]);
     if (!(f & kFixOmega)) removed_r += reduce(bw_[b], c.tq, 1.0 / bi_[b]);
   }
   energy_.kinetic_translational = std::max(0.0, energy_.kinetic_translational - removed);

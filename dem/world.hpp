@@ -202,7 +202,12 @@ class World {
   // alpha |F| dt / m of speed, F its net force (contact, gravity, body force), never
   // reversing. It acts only where forces are out of balance, so it settles beds without
   // slowing what is already at rest. 0 <= alpha < 1. Booked as damping.
-  void damp_local(double alpha);
+  // Bodies from free_y_from on (none if < 0) keep their vertical speed. That is for a chain of
+  // bonded disks with grains pushing on it: each disk's brake grows with the vertical part of
+  // the contacts on it, which cancel over the chain, so together the brakes would hold the
+  // chain where it is and let it carry a vertical load that nothing holds (a biaxial test's
+  // membranes; see biaxial.cpp).
+  void damp_local(double alpha, int free_y_from = -1);
   // Scales every body that has disks and a free axis about its centre by factor (radii,
   // offsets, mass and inertia follow): the radius-expansion step of bed generation.
   void scale_bodies(double factor);

@@ -32,7 +32,7 @@ constexpr double kRampStrain = 0.002;   // the bottom platen reaches its speed o
 constexpr double kConsolidationDamping = 0.7;  // World::damp_local while consolidating
 // Part of every test's key: raised with any change to this file that changes results, so a
 // store does not hand back tests run by older code.
-constexpr int kSceneVersion = 1;
+constexpr int kSceneVersion = 2;
 
 class Rig {
  public:
@@ -102,6 +102,13 @@ class Rig {
   }
 
   World& world() { return world_; }
+  // The membranes' disks are the last bodies. Local damping leaves their vertical speed alone:
+  // each disk's brake grows with the grains pushing on it, and together the brakes held a
+  // membrane where it was while the grains dragged it. It then carried a share of the
+  // platens' load, so the bottom platen read more than the top one: 13 % in one sample of 60
+  // clumps, which did not consolidate in 100,000 steps, and 11 % in the calibration's
+  // elongated clumps. Across, the damping stays: the membranes settle against the grains.
+  int first_membrane_body() const { return membranes_.front().bodies.front(); }
   double y_bottom() const { return world_.body_y()[static_cast<std::size_t>(bottom_)]; }
   double y_top() const { return world_.body_y()[static_cast<std::size_t>(top_)]; }
   double top_force() const { return world_.body_fy()[static_cast<std::size_t>(top_)]; }
@@ -360,7 +367,9 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
 
   // Isotropic consolidation: the membranes push with sigma3 and the top platen with sigma3
   // times the current width, under local damping, until both platens read that within the
-  // tolerance at three checks in a row.
+  // tolerance, and each other within half of it, at three checks in a row. (Free to slide, the
+  // membranes carry no load at rest, so the two platens meet; while the grains still move
+  // they read apart, and each can pass within the tolerance of sigma3 on its own.)
   const double h0 = rig.y_top() - rig.y_bottom();
   // Budget: as many steps as the shearing will take, and 100,000 at least. A sample that creeps
   // on past it goes on to shearing when both platens are within five times the tolerance (the
@@ -375,12 +384,13 @@ BiaxialResult run_biaxial_test(const BiaxialSpec& spec, const Bed& sample, const
     for (int k = 0; k < kCheckEvery; ++k, ++steps) {
       if (steps % kUpdateEvery == 0) rig.update_confinement();
       rig.step_or_throw("consolidated");
-      w.damp_local(kConsolidationDamping);
+      w.damp_local(kConsolidationDamping, rig.first_membrane_body());
     }
     const double target = spec.sigma3 * rig.width();
     const double err_top = std::fabs(rig.top_force() / target - 1), err_bottom = std::fabs(rig.bottom_force() / target - 1);
     err = std::max(err_top, err_bottom);
-    good = err < spec.consolidation_tolerance ? good + 1 : 0;
+    const double apart = std::fabs(rig.top_force() - rig.bottom_force()) / target;
+    good = err < spec.consolidation_tolerance && apart < 0.5 * spec.consolidation_tolerance ? good + 1 : 0;
     if (good <= 1) sum_top = sum_bottom = 0;
     sum_top += rig.top_force(), sum_bottom += rig.bottom_force();
     if (steps >= budget && good < 3) {

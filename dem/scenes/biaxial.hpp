@@ -48,8 +48,8 @@ struct BiaxialSpec {
   double strain_rate = 0;  // 1/s; 0 = from inertial_number
   double max_strain = 0.12;  // the platen reaches its speed over the first 0.002 of axial strain
   // Isotropic consolidation before shearing: the top platen is a dead load sigma3 W until both platens read
-  // it within this fraction at three checks in a row (200 steps apart), or within five times
-  // it once as many steps as the shearing's have run.
+  // it within this fraction, and each other within half of it, at three checks in a row (200
+  // steps apart), or within five times it once as many steps as the shearing's have run.
   double consolidation_tolerance = 0.02;
   double max_consolidation_strain = 0.2;  // gives up when the sample shortened this much
   int series_points = 200;

@@ -197,5 +197,52 @@ TEST(Bond, ChainIsBitIdenticalForAnyThreadCountAndAfterAResume) {
   for (double s : resumed.bond_strains()) EXPECT_LT(std::fabs(s), 1e-3);
 }
 
+// A chain of 20 bonded membrane disks (PAPER.md Table 1) pushed up and down in turn, as grains
+// push a biaxial test's membrane, by +-F on alternate disks and a small f more on every one.
+// Under local damping on every axis each disk's brake is alpha |F| dt / m, far above the chain's
+// net push, so the chain stays where it is and carries the load 20 f that nothing holds. Left
+// out of the vertical damping (damp_local's free_y_from), it takes up the speed 20 f t / M of
+// a free body, to the rounding of the bonds' substeps.
+TEST(Bond, LocalDampingLeftOffAChainsVerticalSpeedLetsItMoveAsOneBody) {
+  const int n = 20;
+  const double F = 1.0, f = 1e-3;  // N/m
+  const auto chain = [&](World& w) {
+    std::vector<int> ids;
+    for (int k = 0; k < n; ++k) {
+      BodyDef d;
+      d.disks.push_back({0, k * kR, kR, 0});
+      ids.push_back(w.add_body(d));
+      if (k > 0) w.add_bond(ids[k - 1], ids[k], kBond, 0.7);
+    }
+    std::vector<double> fx(n, 0.0), fy(n);
+    for (int k = 0; k < n; ++k) fy[k] = (k % 2 ? -F : F) + f;
+    w.set_body_forces(fx, fy);
+    return ids;
+  };
+  const int steps = 4000;
+  double speed[2], mass = 0;
+  WorldDef def = no_gravity();
+  def.check_energy = false;  // from rest the guard's scale (kinetic + elastic) is next to nothing
+  for (const int free_y : {0, 1}) {
+    World w(def, membrane_material());
+    const std::vector<int> ids = chain(w);
+    for (int s = 0; s < steps; ++s) {
+      ASSERT_TRUE(w.step().ok()) << w.status().message;
+      w.damp_local(0.7, free_y ? ids.front() : -1);
+    }
+    double p = 0;
+    mass = 0;
+    for (int b : ids) p += w.body_mass()[b] * w.body_vy()[b], mass += w.body_mass()[b];
+    speed[free_y] = p / mass;
+    if (free_y) {
+      EXPECT_NEAR(speed[1], n * f * (steps * w.dt()) / mass, 1e-3 * n * f * (steps * w.dt()) / mass);
+    }
+  }
+  EXPECT_LT(std::fabs(speed[0]), 0.01 * speed[1]);  // braked, the chain hardly moves
+  World w(no_gravity(), membrane_material());
+  chain(w);
+  EXPECT_THROW(w.damp_local(0.7, n + 1), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace dem

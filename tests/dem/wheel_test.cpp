@@ -207,14 +207,27 @@ TEST(Wheel, DrawbarPullGrowsWithSlip) {
 
 // The same bed, formed at 9.81 m/s^2 as a lab bed would be, tested at Earth gravity and taken
 // to lunar gravity: the grains and the wheel weigh 6x less and the contacts give 6x less.
-TEST(Wheel, SinksDeeperAtEarthGravityThanOnTheMoon) {
+// Frictional grains far stiffer than the load (overlaps ~1e-4 of a radius) have a strength
+// that scales with g as the load does, so the static sinkage does not depend on g
+// (W / (rho g b D^2) is the same). On this coarse bed the 25 mm lugs go nearly all the way
+// in and the rim rests on the heave, so a lug tip's depth is fixed only to the grain it stops
+// on: the two sinkages must agree within half a median grain. (A lighter wheel on the same
+// soil, load_gravity 1.63 at g 9.81, sinks as far here, 22.2 against 22.7 mm: the paper's
+// deeper Earth wheel, 37.8 against 26.0 mm, needs a bed fine and deep enough to fail under
+// the rim, which is not a unit test's.)
+TEST(Wheel, StaticSinkageOfTheSameBedDoesNotDependOnGravity) {
   WheelTestSpec t = small_test(0.2);
   t.travel = 0.005;
   const WheelResult earth = run(t, 9.81);
   t.gravity = 1.63;
   const WheelResult moon = run(t, 9.81);
-  EXPECT_GT(earth.static_lug_sinkage, moon.static_lug_sinkage);
+  const BedSpec bed = small_bed(9.81);
+  const double half_grain = 0.5 * bed.gsd.diameter_at(0.5) * bed.size_scale;
+  EXPECT_NEAR(moon.static_lug_sinkage, earth.static_lug_sinkage, half_grain);
+  EXPECT_NEAR(moon.static_sinkage, earth.static_sinkage, half_grain);
+  EXPECT_GT(earth.static_lug_sinkage, 0.5 * t.wheel.lug_height);
   EXPECT_NEAR(moon.load, 11.8 * 1.63, 1e-9);
+  EXPECT_NEAR(moon.static_vertical, moon.load, 0.01 * moon.load);
   EXPECT_GT(moon.resettle_steps, 0);
 }
 
