@@ -208,7 +208,8 @@ TEST(Study, BadFilesNameTheKeyTheValueAndWhatIsAllowed) {
 
 // Every study shipped in studies/ loads, with the job counts its comments promise.
 TEST(Study, TheShippedStudiesLoad) {
-  const std::map<std::string, std::size_t> jobs{{"tiny", 6}, {"earth_vs_moon", 8}, {"earth_vs_moon_full", 33}};
+  const std::map<std::string, std::size_t> jobs{
+      {"tiny", 6}, {"earth_vs_moon", 8}, {"earth_vs_moon_22", 22}, {"earth_vs_moon_full", 33}};
   int seen = 0;
   for (const auto& e : std::filesystem::directory_iterator(std::string(REGOLITH_SOURCE_DIR) + "/studies")) {
     if (e.path().extension() != ".toml") continue;
@@ -225,7 +226,7 @@ TEST(Study, TheShippedStudiesLoad) {
       ++seen;
     }
   }
-  EXPECT_EQ(seen, 3);
+  EXPECT_EQ(seen, 4);
 }
 
 }  // namespace
