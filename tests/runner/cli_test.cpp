@@ -286,9 +286,9 @@ TEST(Cli, CalibrateQueuesItsTestsFindsTheFrictionForATargetAndReusesThemWhenAske
                f);
     std::fclose(f);
   };
-  write(18.0, "");
+  write(70.0, "");
   // The design's four tests go into the store's queue, and a runner does them as it does a
-  // study's wheel tests.
+  // study's wheel tests. (The target is not part of a test's key.)
   const Result queued = run("calibrate " + file + " --db " + db + " --queue --format json");
   ASSERT_EQ(queued.code, 0) << queued.out;
   EXPECT_NE(queued.out.find("\"study\":\"calibration.tiny\",\"queued\":4,\"tests_reused\":0"), std::string::npos) << queued.out;
@@ -298,7 +298,24 @@ TEST(Cli, CalibrateQueuesItsTestsFindsTheFrictionForATargetAndReusesThemWhenAske
   const Result wheel_only = run("fit calibration.tiny --db " + db, true);
   EXPECT_NE(wheel_only.code, 0);
   EXPECT_NE(wheel_only.out.find("not a wheel test"), std::string::npos) << wheel_only.out;
-  // The calibration takes the runner's four and runs only the verification's two.
+  // A target the design cannot reach is refused, with the design's tests (reused) reported:
+  // it fits and runs nothing. The angle grows with the friction.
+  const Result far = run("calibrate " + file + " --db " + db + " --format json", true);
+  EXPECT_NE(far.code, 0);
+  EXPECT_NE(far.out.find("friction_angle 70 deg lies outside what the design reaches"), std::string::npos) << far.out;
+  EXPECT_NE(far.out.find("\"tests_run\":0,\"tests_reused\":4"), std::string::npos) << far.out;
+  const auto design = far.out.find("\"design\":");
+  ASSERT_NE(design, std::string::npos) << far.out;
+  const std::string key = "\"friction_angle_deg\":";
+  const auto at_lo = far.out.find(key, design), at_hi = far.out.find(key, at_lo + 1);
+  ASSERT_NE(at_hi, std::string::npos) << far.out;
+  const double lo = std::stod(far.out.substr(at_lo + key.size())), hi = std::stod(far.out.substr(at_hi + key.size()));
+  EXPECT_LT(lo + 2, hi) << far.out;
+  // A target between the two angles (midway: samples this small read angles several degrees
+  // apart from one set of last bits to another). The calibration takes the runner's four and
+  // runs only the verification's two.
+  const double target = 0.5 * (lo + hi);
+  write(target, "");
   const Result r = run("calibrate " + file + " --db " + db + " --format json --threads 2");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("\"tests_run\":2,\"tests_reused\":4"), std::string::npos) << r.out;
@@ -314,7 +331,7 @@ TEST(Cli, CalibrateQueuesItsTestsFindsTheFrictionForATargetAndReusesThemWhenAske
   // Shape sets are a factor too: the default set's four design tests are reused, the second
   // set's four are new, and the surface has an offset for the second set. The proposal takes
   // the first set that reaches the target (this one did above), and its verification is new.
-  write(18.0, "shapes = [[\"lobe1\", \"lobe2\", \"lobe3\", \"lobe4\"], [\"lobe4\"]]\n");
+  write(target, "shapes = [[\"lobe1\", \"lobe2\", \"lobe3\", \"lobe4\"], [\"lobe4\"]]\n");
   const Result sets = run("calibrate " + file + " --db " + db + " --format json");
   ASSERT_EQ(sets.code, 0) << sets.out;
   EXPECT_NE(sets.out.find("\"tests_run\":6,\"tests_reused\":4"), std::string::npos) << sets.out;
@@ -323,12 +340,12 @@ TEST(Cli, CalibrateQueuesItsTestsFindsTheFrictionForATargetAndReusesThemWhenAske
   EXPECT_NE(sets.out.find("\"proposed\":{\"friction\":"), std::string::npos) << sets.out;
   const std::string proposed = sets.out.substr(sets.out.find("\"proposed\":"));
   EXPECT_NE(proposed.find("\"shapes\":\"lobe1+lobe2+lobe3+lobe4\""), std::string::npos) << proposed;
-  // A target the design cannot reach is refused, with the design's tests (reused) reported.
+  // The refusal in words, with the design listed.
   write(70.0, "");
-  const Result far = run("calibrate " + file + " --db " + db, true);
-  EXPECT_NE(far.code, 0);
-  EXPECT_NE(far.out.find("friction_angle 70 deg lies outside what the design reaches"), std::string::npos) << far.out;
-  EXPECT_NE(far.out.find("design (Mohr-Coulomb"), std::string::npos) << far.out;
+  const Result words = run("calibrate " + file + " --db " + db, true);
+  EXPECT_NE(words.code, 0);
+  EXPECT_NE(words.out.find("friction_angle 70 deg lies outside what the design reaches"), std::string::npos) << words.out;
+  EXPECT_NE(words.out.find("design (Mohr-Coulomb"), std::string::npos) << words.out;
 }
 
 TEST(Cli, CalibrateRejectsBadFilesNamingTheKey) {
