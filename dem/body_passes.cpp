@@ -42,13 +42,15 @@ inline unsigned any_not_finite(const double* v, std::size_t n) {
 // that axis act on nothing that moves freely.
 template <bool kFirst>
 inline double fixed_work(const BodyArrays& B, double h, std::size_t b0, std::size_t b1) {
-  unsigned any = 0;  // a vectorised scan first: most chunks hold no prescribed body
-  for (std::size_t b = b0; b < b1; ++b) any |= B.fix[b] & kFixAll;
+  // A vectorised scan first: most chunks hold no prescribed body. A frozen body's terms are
+  // h F 0, zeros that leave the sum as it is (it starts at +0 and cannot reach -0).
+  unsigned any = 0;
+  for (std::size_t b = b0; b < b1; ++b) any |= static_cast<unsigned>((B.fix[b] & kFixAll) != 0 && (B.fix[b] & kFrozen) == 0);
   double work = 0;
   if (any == 0) return work;
   for (std::size_t b = b0; b < b1; ++b) {
     const std::uint8_t f = B.fix[b];
-    if ((f & kFixAll) == 0 || (kFirst && B.sub && B.sub[b])) continue;
+    if ((f & kFixAll) == 0 || (f & kFrozen) || (kFirst && B.sub && B.sub[b])) continue;
     if (f & kFixVx) work -= h * B.f[b].fx * B.vx[b];
     if (f & kFixVy) work -= h * B.f[b].fy * B.vy[b];
     if (f & kFixOmega) work -= h * B.f[b].tq * B.w[b];
@@ -61,6 +63,13 @@ inline double fixed_work(const BodyArrays& B, double h, std::size_t b0, std::siz
 // wide, with most of its values spilled to the stack.
 [[gnu::always_inline]] inline void widen(const std::uint8_t* __restrict in, std::size_t n, std::int64_t* __restrict out) {
   for (std::size_t q = 0; q < n; ++q) out[q] = in[q];
+}
+
+// Whether bodies [b, b + n) are all frozen (body_passes.hpp, kFrozenRun).
+[[gnu::always_inline]] inline bool all_frozen(const std::uint8_t* __restrict fix, std::size_t b, std::size_t n) {
+  unsigned all = kFrozen;
+  for (std::size_t q = 0; q < n; ++q) all &= fix[b + q];
+  return all != 0;
 }
 
 template <bool kForce, bool kSub>
@@ -86,8 +95,13 @@ template <bool kForce, bool kSub>
   unsigned bad = 0;
   alignas(64) double sum[kBlock];
   alignas(64) std::int64_t flags[kBlock], still[kBlock];
-  for (std::size_t c0 = b0; c0 < b1; c0 += kBlock) {
-    const std::size_t n = std::min(kBlock, b1 - c0);
+  const std::size_t step = B.any_frozen ? kFrozenRun : kBlock;
+  for (std::size_t c0 = b0; c0 < b1; c0 += step) {
+    const std::size_t n = std::min(step, b1 - c0);
+    if (B.any_frozen && all_frozen(fix, c0, n)) {
+      for (std::size_t b = c0; b < c0 + n; ++b) force[b] = ForceRecord{};
+      continue;
+    }
     widen(fix + c0, n, flags);
     if (kSub) widen(sub + c0, n, still);
 #pragma omp simd
@@ -141,8 +155,10 @@ template <bool kForce>
   // Per-body energy terms of a block, then summed into the lanes.
   alignas(64) double kx[kBlock], ky[kBlock], kr[kBlock], px[kBlock], py[kBlock], sum[kBlock];
   alignas(64) std::int64_t flags[kBlock];
-  for (std::size_t c0 = b0; c0 < b1; c0 += kBlock) {
-    const std::size_t n = std::min(kBlock, b1 - c0);
+  const std::size_t step = B.any_frozen ? kFrozenRun : kBlock;  // a multiple of 8 either way
+  for (std::size_t c0 = b0; c0 < b1; c0 += step) {
+    const std::size_t n = std::min(step, b1 - c0);
+    if (B.any_frozen && all_frozen(fix, c0, n)) continue;
     widen(fix + c0, n, flags);
 #pragma omp simd
     for (std::size_t q = 0; q < n; ++q) {
@@ -425,24 +441,51 @@ void first_half_kick_drift(const BodyArrays& B, const StepConsts& k, std::size_t
   first_half_any(B, k, b0, b1, s);
 }
 
+namespace {
+// Places bodies [b0, b1) with place(r0, r1), one call per run of bodies left between the runs
+// of kFrozenRun that are all frozen (all of them at once when none is frozen). The checks
+// combine as a maximum and an or, which do not depend on the split.
+template <class Place>
+PlaceCheck place_unfrozen(const BodyArrays& B, std::size_t b0, std::size_t b1, Place place) {
+  if (!B.any_frozen) return place(b0, b1);
+  PlaceCheck all;
+  const auto add = [&](std::size_t r0, std::size_t r1) {
+    if (r0 == r1) return;
+    const PlaceCheck c = place(r0, r1);
+    all.max_disp2 = std::max(all.max_disp2, c.max_disp2);
+    all.any_out |= c.any_out;
+  };
+  std::size_t run = b0;  // the first body not yet placed or skipped
+  for (std::size_t r = b0; r < b1; r += kFrozenRun) {
+    const std::size_t n = std::min(kFrozenRun, b1 - r);
+    if (all_frozen(B.fix, r, n)) add(run, r), run = r + n;
+  }
+  add(run, b1);
+  return all;
+}
+}  // namespace
+
 PlaceCheck place_centred(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, std::size_t e0,
                          const double* xref, const double* yref, const Domain& box) {
+  return place_unfrozen(B, b0, b1, [&](std::size_t r0, std::size_t r1) {
+    const std::size_t e = e0 + (r0 - b0);  // body b's disk is e0 + (b - b0)
 #ifdef REGOLITH_BODY_CLONES
-  if (kernel_isa() == KernelIsa::avx512) return place_v4(B, disk, b0, b1, e0, xref, yref, box);
+    if (kernel_isa() == KernelIsa::avx512) return place_v4(B, disk, r0, r1, e, xref, yref, box);
 #endif
-  return place_centred_scalar(B, disk, b0, b1, e0, xref, yref, box);
+    return place_centred_scalar(B, disk, r0, r1, e, xref, yref, box);
+  });
 }
 
 PlaceCheck place_rotated(const BodyArrays& B, DiskRecord* disk, std::size_t b0, std::size_t b1, const ElementLayout& L,
                          const Domain& box) {
+  return place_unfrozen(B, b0, b1, [&](std::size_t r0, std::size_t r1) {
 #ifdef REGOLITH_BODY_CLONES
-  if (kernel_isa() == KernelIsa::avx512) return place_rotated_v4(B, disk, b0, b1, L, box);
+    if (kernel_isa() == KernelIsa::avx512) return place_rotated_v4(B, disk, r0, r1, L, box);
 #endif
-  const auto scalar = [&](std::size_t bb, std::size_t, std::size_t e, std::size_t e1, const double* c, const double* s,
-                          PlaceCheck& chk) {
-    place_rotated_scalar(B, disk, L, bb, e, e1, c, s, box, chk);
-  };
-  return place_rotated_body(B, b0, b1, L, scalar);
+    const auto scalar = [&](std::size_t bb, std::size_t, std::size_t e, std::size_t e1, const double* c,
+                            const double* s, PlaceCheck& chk) { place_rotated_scalar(B, disk, L, bb, e, e1, c, s, box, chk); };
+    return place_rotated_body(B, r0, r1, L, scalar);
+  });
 }
 
 void second_half_kick(const BodyArrays& B, const StepConsts& k, std::size_t b0, std::size_t b1, HalfKickSums& s) {

@@ -37,7 +37,19 @@ struct BodyArrays {
   const double* __restrict ey;
   const std::uint8_t* __restrict fix;
   const std::uint8_t* __restrict sub;  // moved by the bond substeps, skipped here; nullptr when none
+  // Some body is frozen (World::freeze): runs of kFrozenRun bodies that are all frozen are
+  // skipped (see kFrozenRun).
+  bool any_frozen = false;
 };
+
+// A frozen body sits at rest (+0 speeds) with every axis fixed and no gravity, so the
+// half-kicks leave it as it is (x + dt 0 is x), its energy and work terms are zeros that no
+// sum sees, and placing its elements writes the records they already hold; the largest
+// displacement since the last rebuild cannot come from it either, since it froze at a rebuild
+// and has not moved since. So the passes skip every run of kFrozenRun bodies (counted from the
+// chunk's first, a multiple of it) that are all frozen, and give the same bits. The first
+// half-kick still clears their forces, which the force pass adds into from free neighbours.
+inline constexpr std::size_t kFrozenRun = 64;
 
 struct StepConsts {
   double h, dt, gx, gy;  // half step, step (s), gravity (m/s^2)

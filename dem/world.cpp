@@ -560,6 +560,11 @@ void World::set_dt_safety(double safety) {
   prepared_ = false;
 }
 
+void World::skip_frozen_runs(bool on) {
+  skip_frozen_runs_ = on;
+  any_frozen_ = on && std::any_of(bfix_.begin(), bfix_.end(), [](std::uint8_t f) { return (f & kFrozen) != 0; });
+}
+
 void World::set_energy_guard(bool on) {
   if (on && !def_.check_energy && balance_started_) {
     // Start the balance afresh: whatever happened while it was off is not counted.
@@ -683,6 +688,7 @@ void World::prepare() {
   if (def_.skin > 0) skin_ = skin_cap_ = def_.skin;  // else rebuild() chooses them (automatic_skin)
   shrink_storage();
   index_centred_chunks();
+  skip_frozen_runs(skip_frozen_runs_);
   rolling_on_ = false;
   for (const PairParams& p : materials_.pairs()) rolling_on_ |= p.rolling != RollingModel::none && p.rolling_friction > 0;
   const bool first = !balance_started_;
@@ -816,7 +822,7 @@ BodyArrays World::body_arrays() {
   return {bx_.data(),  by_.data(),  ba_.data(), bvx_.data(), bvy_.data(), bw_.data(),
           bforce_.data(), bm_.data(), bi_.data(), binv_m_.data(),
           binv_i_.data(), bex_.empty() ? nullptr : bex_.data(), bey_.empty() ? nullptr : bey_.data(), bfix_.data(),
-          bsub_.empty() ? nullptr : bsub_.data()};
+          bsub_.empty() ? nullptr : bsub_.data(), any_frozen_};
 }
 
 void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
@@ -829,7 +835,7 @@ void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
     first_half_kick_drift(B, k, b0, b1, s);
     partial_[chunk].work = s.work;
     partial_[chunk].finite = s.finite;
-    place_elements(chunk, b0, b1);  // while the bodies are in cache
+    place_elements(chunk, b0, b1, true);  // while the bodies are in cache
   });
   forces_cleared_ = true;
   for (std::size_t c = 0; c < chunk_count(nb); ++c) {
@@ -838,12 +844,14 @@ void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
   }
 }
 
-void World::place_elements(std::size_t chunk, std::size_t b0, std::size_t b1) {
+void World::place_elements(std::size_t chunk, std::size_t b0, std::size_t b1, bool in_step) {
   const Domain box{def_.xmin, def_.xmax, def_.ymin, def_.ymax};
   const std::uint32_t e_first = belem_[b0], e_last = belem_[b1];
+  BodyArrays B = body_arrays();
+  B.any_frozen = in_step && any_frozen_;
   const PlaceCheck c = chunk < centred_chunk_.size() && centred_chunk_[chunk]
-                           ? place_centred(body_arrays(), disk_.data(), b0, b1, e_first, ex_xref_.data(), ex_yref_.data(), box)
-                           : place_rotated(body_arrays(), disk_.data(), b0, b1,
+                           ? place_centred(B, disk_.data(), b0, b1, e_first, ex_xref_.data(), ex_yref_.data(), box)
+                           : place_rotated(B, disk_.data(), b0, b1,
                                            {belem_.data(), ex_body_.data(), ex_lx_.data(), ex_ly_.data(), ex_xref_.data(),
                                             ex_yref_.data()},
                                            box);
@@ -869,7 +877,7 @@ World::Moved World::update_positions(bool& in_domain, int& bad_element, bool bod
   const std::size_t nb = bx_.size();
   partial_.resize(std::max(partial_.size(), chunk_count(nb)));
   if (!bodies_placed)
-    for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) { place_elements(chunk, b0, b1); });
+    for_chunks(exec(), nb, [&](std::size_t chunk, std::size_t b0, std::size_t b1) { place_elements(chunk, b0, b1, false); });
   double disp2 = 0, cap2 = 0;
   for (std::size_t c = 0; c < chunk_count(nb); ++c) {
     disp2 = std::max(disp2, partial_[c].max_disp2);

@@ -185,8 +185,12 @@ class World {
   // The critical step counts frozen bodies as free, so neither changes the step. The energy
   // balance is rebased over both (the kinetic energy taken, the frozen contacts' springs).
   // A frozen body refuses set_velocity, set_fix and set_servo until it is thawed.
+  // The step skips the half-kicks and the placing of every run of 64 bodies that are all
+  // frozen, which leaves them as they are (body_passes.hpp, kFrozenRun): the same bits, less
+  // work. skip_frozen_runs(false) visits them like the others, for the tests that check so.
   void freeze(std::span<const int> bodies);
   void thaw(std::span<const int> bodies);  // each must be frozen
+  void skip_frozen_runs(bool on);
   void set_body_force(int body, double fx, double fy);
   // All bodies at once (one value per body, N/m): one energy rebase instead of one per body.
   void set_body_forces(std::span<const double> fx, std::span<const double> fy);
@@ -323,7 +327,9 @@ class World {
   double chosen_step(double crit) const;
   BodyArrays body_arrays();
   void integrate_first_half(double& fixed_work, bool& finite);
-  void place_elements(std::size_t chunk, std::size_t b0, std::size_t b1);
+  // In a step (in_step) the runs of frozen bodies are skipped (body_passes.hpp, kFrozenRun);
+  // elsewhere, as after a change of shape, every element is placed.
+  void place_elements(std::size_t chunk, std::size_t b0, std::size_t b1, bool in_step);
   void write_body_fields();  // the body fields of every disk record, from the bodies
   // The largest displacements since the last rebuild, of an element and of a capsule end, m.
   struct Moved {
@@ -453,6 +459,8 @@ class World {
   bool forces_valid_ = false;
   bool need_rebuild_ = true;
   bool rolling_on_ = false;
+  bool any_frozen_ = false;  // some body is frozen and skip_frozen_runs_ is on (set by prepare())
+  bool skip_frozen_runs_ = true;
   bool keep_contact_forces_ = true;
   bool contact_forces_kept_ = false;  // ct_out_ holds the last force evaluation's
   bool forces_cleared_ = false;  // the first half-kick zeroed bforce_ after using it

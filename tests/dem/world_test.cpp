@@ -371,6 +371,37 @@ TEST(World, FrozenBodiesHoldStillAndCarryWhatRestsOnThem) {
   EXPECT_LT(w.energy_residual(), 1e-3 * 5 * m * g * 10 * r);  // the books close over both
 }
 
+// The step skips the half-kicks and the placing of runs of 64 bodies that are all frozen
+// (World::skip_frozen_runs): it must leave every bit as visiting them does. A bed of clumps
+// (placed rotated) and one of single disks (placed as centred), each with its walls, a
+// middle third of its grains (whole runs and a part run at each end) and every seventh grain
+// frozen, stepped, then a part of the block thawed and stepped again.
+TEST(World, SkippingRunsOfFrozenBodiesChangesNoBit) {
+  scenes::DenseBedSpec spec;
+  spec.elements = 3000;
+  spec.settle_steps = 1000;
+  const std::vector<std::uint8_t> disks = scenes::make_dense_bed(spec).save();
+  for (const std::vector<std::uint8_t>* bed : {&dense_bed(), &disks}) {
+    std::uint64_t hash[2] = {};
+    for (const bool skip : {false, true}) {
+      World w = World::load(*bed);
+      w.skip_frozen_runs(skip);
+      const int n = w.body_count(), lo = n / 3 + 5, hi = 2 * n / 3 + 9;
+      ASSERT_GE(hi - lo, 10 * 64);
+      std::vector<int> frozen, thawed;
+      for (int b = 0; b < n; ++b)
+        if (b < 3 || (b >= lo && b < hi) || b % 7 == 0) frozen.push_back(b);
+      for (int b = lo; b < lo + 200; ++b) thawed.push_back(b);
+      w.freeze(frozen);
+      ASSERT_TRUE(w.run(1500).ok()) << w.status().message;
+      w.thaw(thawed);
+      ASSERT_TRUE(w.run(1500).ok()) << w.status().message;
+      hash[skip] = w.state_hash();
+    }
+    EXPECT_EQ(hash[1], hash[0]) << (bed == &disks ? "disks" : "clumps");
+  }
+}
+
 TEST(World, StepAboveTheCriticalOneIsRefusedWithBothNumbers) {
   WorldDef def;
   def.xmin = def.ymin = -0.02;
