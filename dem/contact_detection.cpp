@@ -169,6 +169,15 @@ void World::rebuild() {
   bool any_frozen = false;
   for (const std::uint8_t f : bfix_) any_frozen |= (f & kFrozen) != 0;
   const bool any_bonds = !partner_begin_.empty();
+  // With bodies frozen, each cell's count of elements that are not: a frozen element with none
+  // in its 3 x 3 cells would find only frozen partners, none of which is kept, and is not
+  // scanned at all (unless skip_frozen_runs is off, for the test that compares).
+  std::vector<std::uint32_t> cell_free;
+  const bool skip_still = any_frozen && skip_frozen_runs_;
+  if (skip_still) {
+    cell_free.assign(ncell, 0);
+    for (std::size_t e = 0; e < ne; ++e) cell_free[cell[e]] += (bfix_[ex_body_[e]] & kFrozen) == 0;
+  }
 
   // Keep the old list for the history merge.
   std::swap(old_a_, ct_a_);
@@ -196,6 +205,12 @@ void World::rebuild() {
     const std::uint32_t bi = ebody[i];
     const std::size_t first = f.size();
     const std::size_t row0 = static_cast<std::size_t>(std::max(0, cx - 1)), row1 = static_cast<std::size_t>(std::min(nx_ - 1, cx + 1));
+    if (skip_still && (bfix_[bi] & kFrozen)) {
+      std::uint32_t movers = 0;
+      for (int y = std::max(0, cy - 1); y <= std::min(ny_ - 1, cy + 1); ++y)
+        for (std::size_t x = row0; x <= row1; ++x) movers += cell_free[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_) + x];
+      if (movers == 0) return;
+    }
     for (int y = std::max(0, cy - 1); y <= std::min(ny_ - 1, cy + 1); ++y) {
       const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx_);
       const std::uint32_t k0 = start[c + row0], k1 = start[c + row1 + 1];

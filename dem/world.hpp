@@ -186,8 +186,9 @@ class World {
   // balance is rebased over both (the kinetic energy taken, the frozen contacts' springs).
   // A frozen body refuses set_velocity, set_fix and set_servo until it is thawed.
   // The step skips the half-kicks and the placing of every run of 64 bodies that are all
-  // frozen, which leaves them as they are (body_passes.hpp, kFrozenRun): the same bits, less
-  // work. skip_frozen_runs(false) visits them like the others, for the tests that check so.
+  // frozen, which leaves them as they are (body_passes.hpp, kFrozenRun), and a rebuild does not
+  // scan for partners of a frozen element with no free one in its 3 x 3 cells: the same bits,
+  // less work. skip_frozen_runs(false) visits them like the others, for the test that checks so.
   void freeze(std::span<const int> bodies);
   void thaw(std::span<const int> bodies);  // each must be frozen
   void skip_frozen_runs(bool on);

@@ -371,8 +371,9 @@ TEST(World, FrozenBodiesHoldStillAndCarryWhatRestsOnThem) {
   EXPECT_LT(w.energy_residual(), 1e-3 * 5 * m * g * 10 * r);  // the books close over both
 }
 
-// The step skips the half-kicks and the placing of runs of 64 bodies that are all frozen
-// (World::skip_frozen_runs): it must leave every bit as visiting them does. A bed of clumps
+// The step skips the half-kicks and the placing of runs of 64 bodies that are all frozen,
+// and a rebuild the scan of frozen elements with no free one near (World::skip_frozen_runs):
+// it must leave every bit as visiting them does. A bed of clumps
 // (placed rotated) and one of single disks (placed as centred), each with its walls, a
 // middle third of its grains (whole runs and a part run at each end) and every seventh grain
 // frozen, stepped, then a part of the block thawed and stepped again.
