@@ -65,7 +65,8 @@ struct WheelTestSpec {
   // Far-field freezing while driving (0 = off): every kFreezeEvery steps, grains farther than
   // this many outer wheel radii from the wheel's centre (and 0.1 more: hysteresis) that move
   // slower than 1 % of the rim speed are frozen (World::freeze), and frozen grains nearer
-  // than it are thawed. Pairs of frozen grains cost nothing. At least 1.5.
+  // than it are thawed. Pairs of frozen grains cost nothing, and runs of frozen grains no
+  // half-kick or placing (World::skip_frozen_runs). At least 1.5.
   double freeze_radius = 0.0;
   int series_points = 400;        // downsampled time series length
   std::vector<double> snapshots{0.0, 0.5, 1.0};  // fractions of the drive phase
