@@ -100,6 +100,7 @@ template <bool kForce, bool kSub>
     const std::size_t n = std::min(step, b1 - c0);
     if (B.any_frozen && all_frozen(fix, c0, n)) {
       for (std::size_t b = c0; b < c0 + n; ++b) force[b] = ForceRecord{};
+      s.skipped += static_cast<std::int64_t>(n);
       continue;
     }
     widen(fix + c0, n, flags);
@@ -458,7 +459,10 @@ PlaceCheck place_unfrozen(const BodyArrays& B, std::size_t b0, std::size_t b1, P
   std::size_t run = b0;  // the first body not yet placed or skipped
   for (std::size_t r = b0; r < b1; r += kFrozenRun) {
     const std::size_t n = std::min(kFrozenRun, b1 - r);
-    if (all_frozen(B.fix, r, n)) add(run, r), run = r + n;
+    if (all_frozen(B.fix, r, n)) {
+      add(run, r);
+      run = r + n;
+    }
   }
   add(run, b1);
   return all;

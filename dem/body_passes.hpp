@@ -43,7 +43,8 @@ struct BodyArrays {
 };
 
 // A frozen body sits at rest (+0 speeds) with every axis fixed and no gravity, so the
-// half-kicks leave it as it is (x + dt 0 is x), its energy and work terms are zeros that no
+// half-kicks leave it as it is (x + dt 0 is x: World::freeze has made a -0 coordinate +0,
+// and a frozen body has no servo), its energy and work terms are zeros that no
 // sum sees, and placing its elements writes the records they already hold; the largest
 // displacement since the last rebuild cannot come from it either, since it froze at a rebuild
 // and has not moved since. So the passes skip every run of kFrozenRun bodies (counted from the
@@ -59,6 +60,7 @@ struct HalfKickSums {
   double work = 0;  // of the contact forces on prescribed axes, J/m
   double ke_t = 0, ke_r = 0, pe = 0;  // second half only
   bool finite = true;
+  std::int64_t skipped = 0;  // first half: frozen bodies skipped (kFrozenRun)
 };
 
 // First half-kick and drift of bodies [b0, b1) (the bond-substepped ones stay as they are); it

@@ -263,6 +263,7 @@ World World::load(std::span<const std::uint8_t> bytes) {
   w.index_bonds();
   w.index_centred_chunks();
   w.index_scatter();
+  w.skip_frozen_runs(w.skip_frozen_runs_);  // a loaded world may be prepared: it skips from its first step
   w.write_body_fields();
   if (r.at != bytes.size()) ByteReader::fail(std::to_string(bytes.size() - r.at) + " trailing bytes");
   return w;

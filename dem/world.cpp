@@ -431,12 +431,26 @@ void World::set_frozen(std::span<const int> bodies, bool frozen) {
     const auto b = static_cast<std::size_t>(body);
     if (!frozen && !(bfix_[b] & kFrozen)) bad("thaw: body " + std::to_string(body) + " is not frozen");
     if (!frozen && !(bm_[b] > 0 && bi_[b] > 0)) bad("thaw: body " + std::to_string(body) + " has no mass or inertia to move with");
+    if (frozen && std::any_of(servos_.begin(), servos_.end(), [b](const auto& s) { return s.first == b; }))
+      bad("freeze: body " + std::to_string(body) + " is driven by a servo, which would move it: clear_servo first");
   }
   const double before = mechanical_energy_now();
   for (int body : bodies) {
     const auto b = static_cast<std::size_t>(body);
     bfix_[b] = frozen ? static_cast<std::uint8_t>(kFixAll | kNoGravity | kFrozen) : std::uint8_t{0};
     bvx_[b] = bvy_[b] = bw_[b] = 0;
+    // What the first step at rest would do to a coordinate of -0 (x + dt 0 is +0), which the
+    // step no longer does for a frozen body that it skips.
+    bx_[b] += 0.0, by_[b] += 0.0, ba_[b] += 0.0;
+  }
+  if (frozen) {
+    // A body frozen before its first step still has its elements where add_body put them,
+    // which can be an ulp from where placing puts them (X + R l), and a step that skips it
+    // would leave them there. Placed now: in a world that has stepped this rewrites the same
+    // values.
+    bool in_domain = true;
+    int bad_element = -1;
+    update_positions(in_domain, bad_element, false);
   }
   rebase_energy(before);
   need_rebuild_ = true;   // pairs of frozen bodies leave the list, or come back to it
@@ -835,12 +849,14 @@ void World::integrate_first_half(double& fixed_work, bool& finite_ok) {
     first_half_kick_drift(B, k, b0, b1, s);
     partial_[chunk].work = s.work;
     partial_[chunk].finite = s.finite;
+    partial_[chunk].skipped = s.skipped;
     place_elements(chunk, b0, b1, true);  // while the bodies are in cache
   });
   forces_cleared_ = true;
   for (std::size_t c = 0; c < chunk_count(nb); ++c) {
     fixed_work += partial_[c].work;
     finite_ok &= partial_[c].finite;
+    frozen_skipped_ += partial_[c].skipped;
   }
 }
 

@@ -184,7 +184,8 @@ class World {
   // at rest); its contacts with frozen bodies come back without their tangential history.
   // The critical step counts frozen bodies as free, so neither changes the step. The energy
   // balance is rebased over both (the kinetic energy taken, the frozen contacts' springs).
-  // A frozen body refuses set_velocity, set_fix and set_servo until it is thawed.
+  // A frozen body refuses set_velocity, set_fix and set_servo until it is thawed, and a body
+  // with a servo cannot be frozen.
   // The step skips the half-kicks and the placing of every run of 64 bodies that are all
   // frozen, which leaves them as they are (body_passes.hpp, kFrozenRun), and a rebuild does not
   // scan for partners of a frozen element with no free one in its 3 x 3 cells: the same bits,
@@ -192,6 +193,9 @@ class World {
   void freeze(std::span<const int> bodies);
   void thaw(std::span<const int> bodies);  // each must be frozen
   void skip_frozen_runs(bool on);
+  // Frozen bodies the step skipped, one count per body and step, since this World was made or
+  // loaded (not saved).
+  std::int64_t frozen_bodies_skipped() const { return frozen_skipped_; }
   void set_body_force(int body, double fx, double fy);
   // All bodies at once (one value per body, N/m): one energy rebase instead of one per body.
   void set_body_forces(std::span<const double> fx, std::span<const double> fy);
@@ -450,6 +454,7 @@ class World {
     double max_disp2 = 0;
     int bad = -1;
     bool finite = true;
+    std::int64_t skipped = 0;  // frozen bodies the first half-kick skipped
   };
   std::vector<Partial> partial_;
   std::vector<PairConsts> pair_consts_;
@@ -460,8 +465,9 @@ class World {
   bool forces_valid_ = false;
   bool need_rebuild_ = true;
   bool rolling_on_ = false;
-  bool any_frozen_ = false;  // some body is frozen and skip_frozen_runs_ is on (set by prepare())
+  bool any_frozen_ = false;  // some body is frozen and skip_frozen_runs_ is on (prepare(), load())
   bool skip_frozen_runs_ = true;
+  std::int64_t frozen_skipped_ = 0;
   bool keep_contact_forces_ = true;
   bool contact_forces_kept_ = false;  // ct_out_ holds the last force evaluation's
   bool forces_cleared_ = false;  // the first half-kick zeroed bforce_ after using it

@@ -373,34 +373,76 @@ TEST(World, FrozenBodiesHoldStillAndCarryWhatRestsOnThem) {
 
 // The step skips the half-kicks and the placing of runs of 64 bodies that are all frozen,
 // and a rebuild the scan of frozen elements with no free one near (World::skip_frozen_runs):
-// it must leave every bit as visiting them does. A bed of clumps
-// (placed rotated) and one of single disks (placed as centred), each with its walls, a
-// middle third of its grains (whole runs and a part run at each end) and every seventh grain
-// frozen, stepped, then a part of the block thawed and stepped again.
+// it must leave every bit as visiting them does. Three worlds: a settled bed of clumps (placed
+// rotated) and one of single disks (placed as centred), each with its walls, a middle third of
+// its grains (whole runs and a part run at each end) and every seventh grain frozen; and the
+// world of every kind of body before its first step, frozen in a block of disks and in its
+// last run of 64 bodies, which holds one of each kind. Each is stepped, saved and
+// loaded (the loaded world skips from its first step), partly thawed and stepped again.
 TEST(World, SkippingRunsOfFrozenBodiesChangesNoBit) {
   scenes::DenseBedSpec spec;
   spec.elements = 3000;
   spec.settle_steps = 1000;
   const std::vector<std::uint8_t> disks = scenes::make_dense_bed(spec).save();
-  for (const std::vector<std::uint8_t>* bed : {&dense_bed(), &disks}) {
+  const std::vector<std::uint8_t> mixed = every_kind_of_body().save();
+  for (const std::vector<std::uint8_t>* start : {&dense_bed(), &disks, &mixed}) {
+    const char* name = start == &mixed ? "every kind of body" : start == &disks ? "disks" : "clumps";
     std::uint64_t hash[2] = {};
     for (const bool skip : {false, true}) {
-      World w = World::load(*bed);
-      w.skip_frozen_runs(skip);
-      const int n = w.body_count(), lo = n / 3 + 5, hi = 2 * n / 3 + 9;
-      ASSERT_GE(hi - lo, 10 * 64);
+      World w = World::load(*start);
+      if (!skip) w.skip_frozen_runs(false);
+      const int n = w.body_count();
       std::vector<int> frozen, thawed;
-      for (int b = 0; b < n; ++b)
-        if (b < 3 || (b >= lo && b < hi) || b % 7 == 0) frozen.push_back(b);
-      for (int b = lo; b < lo + 200; ++b) thawed.push_back(b);
+      if (start == &mixed) {
+        // A block of disks, and the last run of 64 bodies: disks, the clumps, the plunger, the
+        // bonded chain, the blade, the rod and the walls.
+        for (int b = 300; b < 1200; ++b) frozen.push_back(b);
+        for (int b = n - 64; b < n; ++b) frozen.push_back(b);
+        ASSERT_EQ(n, 2240);
+      } else {
+        const int lo = n / 3 + 5, hi = 2 * n / 3 + 9;
+        ASSERT_GE(hi - lo, 10 * 64);
+        for (int b = 0; b < n; ++b)
+          if (b < 3 || (b >= lo && b < hi) || b % 7 == 0) frozen.push_back(b);
+      }
+      for (int k = 0; k < 200; ++k) thawed.push_back(frozen[frozen.size() / 2 + static_cast<std::size_t>(k)]);
       w.freeze(frozen);
-      ASSERT_TRUE(w.run(1500).ok()) << w.status().message;
-      w.thaw(thawed);
-      ASSERT_TRUE(w.run(1500).ok()) << w.status().message;
-      hash[skip] = w.state_hash();
+      ASSERT_TRUE(w.run(1500).ok()) << name << ": " << w.status().message;
+      World resumed = World::load(w.save());
+      if (!skip) resumed.skip_frozen_runs(false);  // skipping is the default
+      ASSERT_TRUE(resumed.run(300).ok()) << name << ": " << resumed.status().message;
+      if (skip) {
+        EXPECT_GT(w.frozen_bodies_skipped(), 1500 * 64) << name;
+        EXPECT_GT(resumed.frozen_bodies_skipped(), 300 * 64) << name;
+      } else {
+        EXPECT_EQ(w.frozen_bodies_skipped() + resumed.frozen_bodies_skipped(), 0) << name;
+      }
+      resumed.thaw(thawed);
+      ASSERT_TRUE(resumed.run(1200).ok()) << name << ": " << resumed.status().message;
+      hash[skip] = resumed.state_hash();
     }
-    EXPECT_EQ(hash[1], hash[0]) << (bed == &disks ? "disks" : "clumps");
+    EXPECT_EQ(hash[1], hash[0]) << name;
   }
+}
+
+// A body driven by a servo would move: it cannot be frozen until the servo is cleared.
+TEST(World, ABodyWithAServoIsNotFrozen) {
+  WorldDef def;
+  def.xmin = def.ymin = -0.02;
+  def.xmax = def.ymax = 0.02;
+  World w = one_disk_on_floor(def);
+  w.set_fix(1, kFixVy);
+  w.set_servo(1, ServoDef{1, -1.0, 1e-3, 0.01});
+  try {
+    w.freeze(std::vector<int>{1});
+    FAIL() << "a body with a servo was frozen";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("body 1 is driven by a servo"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(w.body_fix(1), kFixVy);  // nothing changed
+  w.clear_servo(1);
+  w.freeze(std::vector<int>{1});
+  EXPECT_TRUE(w.body_fix(1) & kFrozen);
 }
 
 TEST(World, StepAboveTheCriticalOneIsRefusedWithBothNumbers) {
