@@ -166,8 +166,7 @@ void World::rebuild() {
     const std::uint32_t e = cell_items_[k];
     gx[k] = disk[e].x, gy[k] = disk[e].y, gr[k] = disk[e].r, gb[k] = ex_body_[e];
   }
-  bool any_frozen = false;
-  for (const std::uint8_t f : bfix_) any_frozen |= (f & kFrozen) != 0;
+  const bool any_frozen = any_body_frozen();
   const bool any_bonds = !partner_begin_.empty();
   // With bodies frozen, each cell's count of elements that are not: a frozen element with none
   // in its 3 x 3 cells would find only frozen partners, none of which is kept, and is not

@@ -441,7 +441,7 @@ void World::set_frozen(std::span<const int> bodies, bool frozen) {
     bvx_[b] = bvy_[b] = bw_[b] = 0;
     // What the first step at rest would do to a coordinate of -0 (x + dt 0 is +0), which the
     // step no longer does for a frozen body that it skips.
-    bx_[b] += 0.0, by_[b] += 0.0, ba_[b] += 0.0;
+    if (frozen) bx_[b] += 0.0, by_[b] += 0.0, ba_[b] += 0.0;
   }
   if (frozen) {
     // A body frozen before its first step still has its elements where add_body put them,
@@ -576,7 +576,11 @@ void World::set_dt_safety(double safety) {
 
 void World::skip_frozen_runs(bool on) {
   skip_frozen_runs_ = on;
-  any_frozen_ = on && std::any_of(bfix_.begin(), bfix_.end(), [](std::uint8_t f) { return (f & kFrozen) != 0; });
+  any_frozen_ = on && any_body_frozen();
+}
+
+bool World::any_body_frozen() const {
+  return std::any_of(bfix_.begin(), bfix_.end(), [](std::uint8_t f) { return (f & kFrozen) != 0; });
 }
 
 void World::set_energy_guard(bool on) {

@@ -193,6 +193,7 @@ class World {
   void freeze(std::span<const int> bodies);
   void thaw(std::span<const int> bodies);  // each must be frozen
   void skip_frozen_runs(bool on);
+  bool any_body_frozen() const;
   // Frozen bodies the step skipped, one count per body and step, since this World was made or
   // loaded (not saved).
   std::int64_t frozen_bodies_skipped() const { return frozen_skipped_; }
